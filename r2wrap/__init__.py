@@ -1,0 +1,53 @@
+"""r2wrap: R² (Reward Relabelling) for any off-policy learner on sparse-reward tasks.
+
+The core (this namespace) needs only numpy and gymnasium. Framework adapters live in
+:mod:`r2wrap.sb3`; Meta-World tasks, experts and Minari datasets load lazily.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from r2wrap.bound import check_bonus, max_bonus
+from r2wrap.episodes import Episode, EpisodeRelabeler
+from r2wrap.errors import (
+    BonusAboveBoundError,
+    DependencyNotInstalled,
+    InvalidParameterError,
+    MissingSuccessSignalError,
+    R2Error,
+    SpaceMismatchError,
+)
+from r2wrap.relabel import bonus_mask, relabel_rewards, steps_to_end
+from r2wrap.schedule import BonusSchedule
+from r2wrap.wrapper import SUCCESS_KEYS, RewardRelabelWrapper
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "SUCCESS_KEYS",
+    "BonusAboveBoundError",
+    "BonusSchedule",
+    "DependencyNotInstalled",
+    "Episode",
+    "EpisodeRelabeler",
+    "InvalidParameterError",
+    "MissingSuccessSignalError",
+    "R2Error",
+    "RewardRelabelWrapper",
+    "SpaceMismatchError",
+    "__version__",
+    "bonus_mask",
+    "check_bonus",
+    "make_env",
+    "max_bonus",
+    "relabel_rewards",
+    "steps_to_end",
+]
+
+
+def make_env(task: str, seed: int | None = None, **options: Any) -> Any:
+    """Build a registered task already in R² form (see :mod:`r2wrap.tasks`)."""
+    from r2wrap.tasks import make_env as _make_env
+
+    return _make_env(task, seed=seed, **options)

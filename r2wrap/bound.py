@@ -1,0 +1,116 @@
+"""The bound of the paper's eq. (1): the largest bonus that keeps the optimal policy unchanged."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+from r2wrap.errors import BonusAboveBoundError, InvalidParameterError
+
+__all__ = ["check_bonus", "max_bonus", "validate_gamma", "validate_horizon", "validate_success_reward"]
+
+# A bonus written with a few decimals (the authors' 17.1) may sit a hair above the exact bound.
+_REL_TOL = 1e-9
+
+
+def validate_horizon(horizon: object) -> int:
+    """Return ``horizon`` (L) as an int, or raise :class:`InvalidParameterError` if it is not ≥ 1."""
+    if isinstance(horizon, bool) or not isinstance(horizon, int | float) or horizon != int(horizon):
+        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
+    if horizon < 1:
+        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
+    return int(horizon)
+
+
+def validate_success_reward(success_reward: object) -> float:
+    """Return ``success_reward`` (R) as a float, or raise if it is not a finite number > 0."""
+    if isinstance(success_reward, bool) or not isinstance(success_reward, int | float):
+        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
+    if not math.isfinite(success_reward) or success_reward <= 0:
+        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
+    return float(success_reward)
+
+
+def validate_gamma(gamma: object) -> float | None:
+    """Return ``gamma`` as a float (None stays None), or raise if it is outside (0, 1]."""
+    if gamma is None:
+        return None
+    if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0 < gamma <= 1:
+        raise InvalidParameterError(f"`gamma` should be in the interval (0, 1]. Received {gamma!r}")
+    return float(gamma)
+
+
+def max_bonus(success_reward: float, horizon: int, gamma: float | None = None) -> float:
+    """Return the largest bonus b that eq. (1) of the paper allows.
+
+    Undiscounted (``gamma=None``): ``b·L ≤ R``. Discounted: ``b·Σ_{i<L} γ^i ≤ R·γ^L``.
+
+    Example:
+        >>> round(max_bonus(100.0, 5, 0.95), 2)
+        17.1
+        >>> max_bonus(100.0, 5)
+        20.0
+        >>> max_bonus(100.0, 0)
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: `horizon` (L) should be an integer >= 1. Received 0
+
+    Args:
+        success_reward: R, the sparse reward of the success step (> 0).
+        horizon: L, how many non-final transitions before the success get the bonus (≥ 1).
+        gamma: the learner's discount in (0, 1], or None for the undiscounted bound.
+
+    Raises:
+        InvalidParameterError: R ≤ 0, L < 1 or γ outside (0, 1].
+    """
+    r = validate_success_reward(success_reward)
+    n = validate_horizon(horizon)
+    g = validate_gamma(gamma)
+    if g is None:
+        return r / n
+    return r * g**n / sum(g**i for i in range(n))
+
+
+def check_bonus(
+    bonus: float,
+    success_reward: float,
+    horizon: int,
+    gamma: float | None = None,
+    *,
+    allow_above_bound: bool = False,
+) -> float:
+    """Validate a bonus against eq. (1); return it as a float.
+
+    A bonus above the bound raises :class:`BonusAboveBoundError` naming the bound, unless
+    ``allow_above_bound=True``, in which case it only warns.
+
+    Example:
+        >>> check_bonus(17.1, 100.0, 5, 0.95)
+        17.1
+        >>> check_bonus(18.0, 100.0, 5, 0.95)
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.BonusAboveBoundError: `bonus` 18.0 is above the bound of eq. (1), 17.1025 for R=100.0, L=5, gamma=0.95; lower it or pass allow_above_bound=True
+
+    Raises:
+        InvalidParameterError: b < 0 or not finite, or R, L, γ invalid.
+        BonusAboveBoundError: b above the bound and ``allow_above_bound`` is False.
+    """
+    b = validate_bonus(bonus)
+    bound = max_bonus(success_reward, horizon, gamma)
+    if b > bound * (1 + _REL_TOL):
+        msg = (
+            f"`bonus` {b} is above the bound of eq. (1), {bound:.4f} for R={float(success_reward)}, "
+            f"L={horizon}, gamma={gamma}"
+        )
+        if not allow_above_bound:
+            raise BonusAboveBoundError(msg + "; lower it or pass allow_above_bound=True")
+        warnings.warn(msg + "; the optimal policy may change (allow_above_bound=True)", stacklevel=2)
+    return b
+
+
+def validate_bonus(bonus: object) -> float:
+    """Return ``bonus`` (b) as a float, or raise if it is negative or not finite."""
+    if isinstance(bonus, bool) or not isinstance(bonus, int | float) or not math.isfinite(bonus) or bonus < 0:
+        raise InvalidParameterError(f"`bonus` (b) should be a finite number >= 0. Received {bonus!r}")
+    return float(bonus)

@@ -1,0 +1,43 @@
+"""Named exceptions raised by r2wrap.
+
+Every error raised on user input is a subclass of :class:`R2Error`, so ``except r2wrap.R2Error``
+catches them all; the ``ValueError`` / ``ImportError`` bases keep ``except ValueError`` working.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "BonusAboveBoundError",
+    "DependencyNotInstalled",
+    "InvalidParameterError",
+    "MissingSuccessSignalError",
+    "R2Error",
+    "SpaceMismatchError",
+]
+
+
+class R2Error(Exception):
+    """Base class of every error r2wrap raises on purpose."""
+
+
+class InvalidParameterError(R2Error, ValueError):
+    """An argument is outside what is allowed; the message names it, the value and what is valid."""
+
+
+class BonusAboveBoundError(InvalidParameterError):
+    """The bonus exceeds the bound of the paper's eq. (1), which would change the optimal policy."""
+
+
+class MissingSuccessSignalError(R2Error, KeyError):
+    """The environment reports no success signal and no ``success_fn`` was given."""
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the whole message
+        return str(self.args[0]) if self.args else ""
+
+
+class SpaceMismatchError(InvalidParameterError):
+    """Demonstrations (or a dataset) do not match the spaces of the buffer or env."""
+
+
+class DependencyNotInstalled(R2Error, ImportError):
+    """An optional dependency is missing; the message says which extra to install."""

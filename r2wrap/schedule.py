@@ -1,0 +1,194 @@
+"""The R² bonus schedule: b·(1−ζ), times a linear decay once ζ stops improving (pure numpy)."""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from r2wrap.bound import check_bonus, validate_bonus
+from r2wrap.errors import InvalidParameterError
+
+__all__ = ["BonusSchedule"]
+
+
+def _positive_int(name: str, value: object, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise InvalidParameterError(f"`{name}` should be an integer >= {minimum}. Received {value!r}")
+    return int(value)
+
+
+class BonusSchedule:
+    """The bonus R² writes at the current point of training.
+
+    ``value = bonus · (1 − ζ) · decay_factor`` where ζ is the success rate over the last ``window``
+    recorded episodes (0 before any) and ``decay_factor`` falls linearly from 1 to 0 over
+    ``decay_episodes`` episodes once ζ has not improved for ``patience`` episodes.
+
+    Note:
+        The plateau count starts only once ``window`` episodes have been recorded and some success
+        has been seen: an agent that has never succeeded keeps its full bonus. Once the decay has started it runs to 0 (the paper: the
+        final phase of training is the true sparse problem). ``adaptive=False`` drops the (1 − ζ)
+        factor, ``decay=False`` the decay. The state (recent outcomes, best ζ, counters) saves with
+        :meth:`state_dict` and restores with :meth:`load_state_dict`, so a resumed run continues
+        exactly where it stopped.
+
+    Example:
+        >>> s = BonusSchedule(10.0, window=4, patience=2, decay_episodes=2)
+        >>> s.value
+        10.0
+        >>> s.record_many([True, False, True, False])
+        >>> s.success_rate, s.value
+        (0.5, 5.0)
+        >>> s.record_many([True, False])   # zeta stays at .5 for 2 episodes: the decay starts
+        >>> s.decay_factor, s.value
+        (1.0, 5.0)
+        >>> s.record(True); s.decay_factor
+        0.5
+        >>> s.record(True); s.value
+        0.0
+
+    Args:
+        bonus: b, the bonus before scaling (≥ 0).
+        window: how many recent episodes ζ counts (the paper: 100).
+        adaptive: scale by (1 − ζ).
+        decay: decay to 0 once ζ stops improving.
+        patience: episodes without improvement of ζ before the decay starts.
+        decay_episodes: episodes over which the decay falls from 1 to 0.
+        min_improvement: how much ζ must rise above its best to count as an improvement.
+        success_reward, horizon, gamma: when R and L are given, b is checked against eq. (1).
+        allow_above_bound: warn instead of raising when b is above the bound.
+
+    Raises:
+        InvalidParameterError: a negative bonus, a window, patience or decay length < 1.
+        BonusAboveBoundError: b above eq. (1) for the given R, L, γ.
+    """
+
+    def __init__(
+        self,
+        bonus: float,
+        *,
+        window: int = 100,
+        adaptive: bool = True,
+        decay: bool = True,
+        patience: int = 100,
+        decay_episodes: int = 100,
+        min_improvement: float = 0.0,
+        success_reward: float | None = None,
+        horizon: int | None = None,
+        gamma: float | None = None,
+        allow_above_bound: bool = False,
+    ) -> None:
+        if success_reward is not None and horizon is not None:
+            self.bonus = check_bonus(bonus, success_reward, horizon, gamma, allow_above_bound=allow_above_bound)
+        else:
+            self.bonus = validate_bonus(bonus)
+        self.window = _positive_int("window", window)
+        self.patience = _positive_int("patience", patience)
+        self.decay_episodes = _positive_int("decay_episodes", decay_episodes)
+        if not 0 <= min_improvement < 1:
+            raise InvalidParameterError(f"`min_improvement` should be in [0, 1). Received {min_improvement!r}")
+        self.min_improvement = float(min_improvement)
+        self.adaptive = bool(adaptive)
+        self.decay = bool(decay)
+        self._recent: deque[bool] = deque(maxlen=self.window)
+        self._successes_in_window = 0
+        self.episodes = 0
+        self.best_rate = 0.0
+        self.since_improvement = 0
+        self.decay_start: int | None = None
+
+    @property
+    def success_rate(self) -> float:
+        """ζ: the success fraction over the last ``window`` recorded episodes (0 before any)."""
+        return self._successes_in_window / len(self._recent) if self._recent else 0.0
+
+    @property
+    def decay_factor(self) -> float:
+        """1 until the decay starts, then falling linearly to 0 over ``decay_episodes`` episodes."""
+        if self.decay_start is None:
+            return 1.0
+        return max(0.0, 1.0 - (self.episodes - self.decay_start) / self.decay_episodes)
+
+    @property
+    def value(self) -> float:
+        """The bonus to write now."""
+        scale = (1.0 - self.success_rate) if self.adaptive else 1.0
+        return self.bonus * scale * self.decay_factor
+
+    def record(self, success: bool) -> None:
+        """Record the outcome of one finished episode."""
+        if len(self._recent) == self.window:
+            self._successes_in_window -= int(self._recent[0])
+        self._recent.append(bool(success))
+        self._successes_in_window += int(bool(success))
+        self.episodes += 1
+        # zeta is "the success rate of the last `window` episodes": judge plateaus only once it is.
+        if not self.decay or self.decay_start is not None or len(self._recent) < self.window:
+            return
+        rate = self.success_rate
+        if rate > self.best_rate + self.min_improvement:
+            self.best_rate, self.since_improvement = rate, 0
+        elif self.best_rate > 0:
+            self.since_improvement += 1
+            if self.since_improvement >= self.patience:
+                self.decay_start = self.episodes
+
+    def record_many(self, successes: Iterable[bool]) -> None:
+        """Record several finished episodes in order."""
+        for s in successes:
+            self.record(bool(s))
+
+    def state_dict(self) -> dict[str, Any]:
+        """The full state as plain Python values (JSON-serializable)."""
+        return {
+            "bonus": self.bonus,
+            "window": self.window,
+            "adaptive": self.adaptive,
+            "decay": self.decay,
+            "patience": self.patience,
+            "decay_episodes": self.decay_episodes,
+            "min_improvement": self.min_improvement,
+            "recent": [bool(x) for x in self._recent],
+            "episodes": self.episodes,
+            "best_rate": self.best_rate,
+            "since_improvement": self.since_improvement,
+            "decay_start": self.decay_start,
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore a state written by :meth:`state_dict`."""
+        try:
+            self.bonus = validate_bonus(state["bonus"])
+            self.window = _positive_int("window", state["window"])
+            self.adaptive, self.decay = bool(state["adaptive"]), bool(state["decay"])
+            self.patience = _positive_int("patience", state["patience"])
+            self.decay_episodes = _positive_int("decay_episodes", state["decay_episodes"])
+            self.min_improvement = float(state["min_improvement"])
+            self._recent = deque((bool(x) for x in state["recent"]), maxlen=self.window)
+            self._successes_in_window = sum(self._recent)
+            self.episodes = int(state["episodes"])
+            self.best_rate = float(state["best_rate"])
+            self.since_improvement = int(state["since_improvement"])
+            start = state["decay_start"]
+            self.decay_start = None if start is None else int(start)
+        except KeyError as exc:
+            raise InvalidParameterError(f"schedule state is missing the key {exc.args[0]!r}") from None
+
+    @classmethod
+    def from_state_dict(cls, state: Mapping[str, Any]) -> BonusSchedule:
+        """Build a schedule from a saved state."""
+        try:
+            sched = cls(float(state["bonus"]))
+        except KeyError:
+            raise InvalidParameterError("schedule state is missing the key 'bonus'") from None
+        sched.load_state_dict(state)
+        return sched
+
+    def __repr__(self) -> str:
+        return (
+            f"BonusSchedule(bonus={self.bonus}, value={self.value:.4g}, success_rate={self.success_rate:.3f}, "
+            f"episodes={self.episodes}, decay_factor={self.decay_factor:.3f})"
+        )

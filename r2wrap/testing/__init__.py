@@ -1,0 +1,1 @@
+"""Tools for testing R² semantics in your own project (also a pytest plugin, see ``plugin``)."""

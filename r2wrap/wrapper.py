@@ -1,0 +1,162 @@
+"""``RewardRelabelWrapper``: put any env in R² form (sparse R on success, end on success)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+
+from r2wrap.bound import validate_horizon, validate_success_reward
+from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
+from r2wrap.relabel import Mode, relabel_rewards, validate_mode
+from r2wrap.schedule import BonusSchedule
+
+__all__ = ["SUCCESS_KEYS", "RewardRelabelWrapper"]
+
+#: Info keys read for success, in order: Meta-World's, then Gymnasium-Robotics' / panda-gym's.
+SUCCESS_KEYS: tuple[str, ...] = ("success", "is_success")
+
+SuccessFn = Callable[[Any, SupportsFloat, bool, bool, dict[str, Any]], bool]
+
+
+class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
+    """Sparse reward R on the success step, 0 otherwise; the episode ends on success.
+
+    Note:
+        Success comes from ``success_fn(obs, reward, terminated, truncated, info)`` if given, else from
+        ``info[success_key]``, else from ``info["success"]`` (Meta-World) or ``info["is_success"]``
+        (Gymnasium-Robotics, panda-gym). An env with none of them gets
+        :class:`~r2wrap.errors.MissingSuccessSignalError` on the first step. A time-limit
+        truncation is never a success. Each step's info gets ``env_reward`` (the env's own reward)
+        and ``is_success`` (read by SB3's ``rollout/success_rate``); the step that ends an episode
+        gets ``info["r2"]`` with ``success``, ``length``, ``bonus``, ``rewards`` (the episode's
+        rewards relabelled) and ``success_rate`` (ζ).
+
+        **Who owns ζ.** The wrapper never changes what the learner stores: relabelling happens
+        learner-side (:class:`r2wrap.sb3.R2Callback`, :class:`r2wrap.sb3.R2ReplayBuffer` or
+        :class:`r2wrap.EpisodeRelabeler`), and that object owns the one schedule whose ζ counts the
+        episodes of every sub-env. ``info["r2"]`` is a report. Without ``schedule`` the wrapper keeps
+        a private one (right for a single env in a loop of your own); in a vector env pass the
+        learner's schedule (``schedule=callback.schedule``) to every sub-env that runs in this
+        process (``gym.vector.SyncVectorEnv``, SB3's ``DummyVecEnv``), and the wrapper then only reads
+        it, so the report matches what the learner writes. Sub-envs in other processes
+        (``SubprocVecEnv``, ``AsyncVectorEnv``) cannot see it and report their private ζ.
+
+    Example:
+        >>> from r2wrap.testing.envs import TaggedEnv
+        >>> env = RewardRelabelWrapper(TaggedEnv(success_at=3), horizon=2, bonus=10.0)
+        >>> _ = env.reset(seed=0)
+        >>> for _ in range(3):
+        ...     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        >>> reward, terminated, info["r2"]["rewards"]
+        (100.0, True, array([ 10.,  10., 100.]))
+
+    Args:
+        env: the env to wrap.
+        success_reward: R (> 0), given on the success step.
+        terminate_on_success: end the episode at the first success.
+        success_key: the info key that holds success, if not one of :data:`SUCCESS_KEYS`.
+        success_fn: a function ``(obs, reward, terminated, truncated, info) -> bool``.
+        keep_env_reward: pass the env's own reward through instead of the sparse one.
+        horizon: L, for the report in ``info["r2"]``.
+        bonus: b for a private schedule (default: the largest eq. (1) allows for R, L and ``gamma``).
+        gamma: the learner's discount, for the bound (None: undiscounted).
+        schedule: a schedule owned by the learner, read only.
+        mode: "add" or "replace".
+
+    Raises:
+        InvalidParameterError: R ≤ 0, L < 1, b < 0, γ outside (0, 1], an unknown mode.
+        BonusAboveBoundError: b above eq. (1).
+        MissingSuccessSignalError: on the first step, when no success signal is found.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        success_reward: float = 100.0,
+        terminate_on_success: bool = True,
+        *,
+        success_key: str | None = None,
+        success_fn: SuccessFn | None = None,
+        keep_env_reward: bool = False,
+        horizon: int = 5,
+        bonus: float | None = None,
+        gamma: float | None = None,
+        schedule: BonusSchedule | None = None,
+        mode: Mode = "add",
+    ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            success_reward=success_reward,
+            terminate_on_success=terminate_on_success,
+            success_key=success_key,
+            keep_env_reward=keep_env_reward,
+            horizon=horizon,
+            bonus=bonus,
+            gamma=gamma,
+            mode=mode,
+        )
+        gym.Wrapper.__init__(self, env)
+        self.success_reward = validate_success_reward(success_reward)
+        self.horizon = validate_horizon(horizon)
+        self.mode = validate_mode(mode)
+        if success_fn is not None and not callable(success_fn):
+            raise InvalidParameterError(f"`success_fn` should be callable. Received {success_fn!r}")
+        self.success_key, self.success_fn = success_key, success_fn
+        self.terminate_on_success, self.keep_env_reward = bool(terminate_on_success), bool(keep_env_reward)
+        self.gamma = gamma
+        from r2wrap.episodes import make_schedule
+
+        self.owns_schedule = schedule is None
+        self.schedule = make_schedule(schedule, bonus, self.horizon, self.success_reward, gamma)
+        self._rewards: list[float] = []
+
+    def _success(self, obs: Any, reward: SupportsFloat, term: bool, trunc: bool, info: dict[str, Any]) -> bool:
+        if self.success_fn is not None:
+            return bool(self.success_fn(obs, reward, term, trunc, info))
+        keys = (self.success_key,) if self.success_key is not None else SUCCESS_KEYS
+        for key in keys:
+            if key in info:
+                return bool(info[key])
+        raise MissingSuccessSignalError(
+            f"{self.env} reports no success: its info has keys {sorted(info)}, none of {list(keys)}. "
+            "Pass `success_key=` naming the info key that holds success, or "
+            "`success_fn=lambda obs, reward, terminated, truncated, info: ...`"
+        )
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        """Reset the env and start a new episode record."""
+        self._rewards = []
+        obs, info = self.env.reset(seed=seed, options=options)
+        info["is_success"] = False
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env; the reward is R on success, else 0 (or the env's own with ``keep_env_reward``)."""
+        obs, env_reward, terminated, truncated, info = self.env.step(action)
+        success = self._success(obs, env_reward, terminated, truncated, info)
+        reward = float(env_reward) if self.keep_env_reward else (self.success_reward if success else 0.0)
+        if not np.isfinite(reward):
+            raise InvalidParameterError(f"the env returned a non-finite reward {env_reward!r} at step {len(self._rewards)}")
+        terminated = bool(terminated) or (success and self.terminate_on_success)
+        info["env_reward"], info["is_success"] = float(env_reward), success
+        self._rewards.append(reward)
+        if terminated or truncated:
+            self._report(info, success)
+        return obs, reward, terminated, bool(truncated), info
+
+    def _report(self, info: dict[str, Any], success: bool) -> None:
+        bonus = self.schedule.value if success else 0.0
+        rewards = np.asarray(self._rewards, dtype=np.float64)
+        info["r2"] = {
+            "success": success,
+            "length": int(rewards.size),
+            "bonus": bonus,
+            "rewards": relabel_rewards(rewards, success, self.horizon, bonus, mode=self.mode),
+            "success_rate": self.schedule.success_rate,
+        }
+        if self.owns_schedule:
+            self.schedule.record(success)
+        self._rewards = []
