@@ -1,0 +1,240 @@
+"""The comparison learners by name: ``METHODS``, ``defaults(method)`` and ``build(method, env, ...)``.
+
+This module imports no torch or SB3 until :func:`build` runs, so the CLI can list the methods and
+their settings without them.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from typing import Any
+
+import numpy as np
+
+from r2wrap.errors import InvalidParameterError, SpaceMismatchError
+from r2wrap.transitions import Transitions
+
+__all__ = ["METHODS", "build", "defaults", "method_keys"]
+
+METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly")
+
+# The authors' settings (METHOD-NOTES.md, "Training set-up the authors used"), except the learning
+# rate: the authors' 5e-3 was not tried here, 1e-3 helped SAC-R² a little over 3e-4 on this machine.
+_SAC: dict[str, Any] = {
+    "learning_rate": 1e-3,
+    "buffer_size": 100_000,
+    "learning_starts": 1000,
+    "batch_size": 64,
+    "tau": 0.005,
+    "gamma": 0.95,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "ent_coef": "auto_0.2",
+    "net_arch": [64, 64],
+    "weight_decay": 1e-4,
+}
+_R2: dict[str, Any] = {
+    "horizon": 5,
+    "bonus": None,
+    "success_reward": 100.0,
+    "mode": "add",
+    "adaptive": True,
+    "decay": True,
+}
+_NSTEP: dict[str, Any] = {"n_steps": 5, "lambda_n": 1.0}
+_BC: dict[str, Any] = {"lambda_bc": 2.0, "q_filter": False, "demo_batch_size": 64}
+_SAIL: dict[str, Any] = {"sail_alpha": 0.9, "sail_clip": 1.0}
+
+_METHOD_KEYS: dict[str, dict[str, Any]] = {
+    "sac": {},
+    "demo": {},
+    "fd": _NSTEP,
+    "bc": _BC,
+    "sail": _SAIL,
+    "r2": _R2,
+    "stir2": {**_R2, **_NSTEP, **_BC, **_SAIL},
+    "bconly": {"bc_updates": None, "demo_batch_size": 64},
+}
+# Which methods refuse to run without demonstrations (the others run with demos=None).
+NEEDS_DEMOS: frozenset[str] = frozenset({"demo", "bc", "stir2", "bconly"})
+
+# SB3 SAC keyword arguments that `hyper` may also carry (besides the ones in _SAC).
+_SAC_EXTRA = frozenset(
+    {
+        "action_noise",
+        "optimize_memory_usage",
+        "target_update_interval",
+        "target_entropy",
+        "use_sde",
+        "sde_sample_freq",
+        "use_sde_at_warmup",
+        "stats_window_size",
+        "policy_kwargs",
+        "verbose",
+        "device",
+        "replay_buffer_kwargs",
+    }
+)
+_WEIGHTS = ("lambda_n", "lambda_bc", "sail_alpha", "sail_clip")
+
+
+def _check_method(method: object) -> str:
+    if method not in METHODS:
+        raise InvalidParameterError(f"`method` should be one of {METHODS}. Received {method!r}")
+    return str(method)
+
+
+def method_keys(method: str) -> tuple[str, ...]:
+    """The method's own `hyper` keys (its weights and options), beside SB3 SAC's.
+
+    Example:
+        >>> method_keys("bc")
+        ('lambda_bc', 'q_filter', 'demo_batch_size')
+    """
+    return tuple(_METHOD_KEYS[_check_method(method)])
+
+
+def defaults(method: str) -> dict[str, Any]:
+    """The settings :func:`build` uses for ``method`` unless ``hyper`` says otherwise.
+
+    Note:
+        SB3 SAC keyword arguments plus ``net_arch`` and ``weight_decay`` (both go into
+        ``policy_kwargs``) and the method's own weights: ``lambda_n``/``n_steps`` (n-step TD),
+        ``lambda_bc``/``q_filter``/``demo_batch_size`` (BC term), ``sail_alpha``/``sail_clip`` (SAIL),
+        ``horizon``/``bonus``/``success_reward``/``mode``/``adaptive``/``decay`` (R²),
+        ``bc_updates`` (BC-only; None: as many updates as ``total_timesteps``).
+
+    Example:
+        >>> d = defaults("stir2")
+        >>> d["lambda_bc"], d["q_filter"], d["lambda_n"], d["sail_alpha"], d["gamma"], d["net_arch"]
+        (2.0, False, 1.0, 0.9, 0.95, [64, 64])
+        >>> defaults("ddpg")
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: `method` should be one of ('sac', 'demo', ...). Received 'ddpg'
+
+    Raises:
+        InvalidParameterError: an unknown method.
+    """
+    m = _check_method(method)
+    return copy.deepcopy({**_SAC, **_METHOD_KEYS[m]})
+
+
+def _validate_hyper(method: str, hyper: dict[str, Any] | None) -> dict[str, Any]:
+    h = defaults(method)
+    if hyper is None:
+        return h
+    if not isinstance(hyper, dict):
+        raise InvalidParameterError(f"`hyper` should be a dict. Received {type(hyper).__name__}")
+    valid = set(h) | _SAC_EXTRA
+    unknown = sorted(set(hyper) - valid)
+    if unknown:
+        raise InvalidParameterError(
+            f"`hyper` holds keys that method {method!r} does not know: {unknown}. Valid keys: {sorted(valid)}"
+        )
+    h.update(copy.deepcopy(hyper))
+    for key in _WEIGHTS:
+        if key in h:
+            v = h[key]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
+                raise InvalidParameterError(f"`{key}` should be a finite number >= 0. Received {v!r}")
+    for key in ("n_steps", "demo_batch_size"):
+        if key in h and (isinstance(h[key], bool) or not isinstance(h[key], int) or h[key] < 1):
+            raise InvalidParameterError(f"`{key}` should be an integer >= 1. Received {h[key]!r}")
+    if h.get("bc_updates") is not None and (not isinstance(h["bc_updates"], int) or h["bc_updates"] < 1):
+        raise InvalidParameterError(
+            f"`bc_updates` should be None or an integer >= 1. Received {h['bc_updates']!r}"
+        )
+    return h
+
+
+def _check_demos(method: str, env: Any, demos: Transitions | None) -> Transitions | None:
+    if demos is None:
+        if method in NEEDS_DEMOS:
+            raise InvalidParameterError(f"method {method!r} needs demonstrations. Received demos=None")
+        return None
+    if not isinstance(demos, Transitions):
+        raise InvalidParameterError(
+            "`demos` should be an r2wrap.transitions.Transitions (r2wrap.datasets.to_transitions(...)). "
+            f"Received {type(demos).__name__}"
+        )
+    obs_shape, act_shape = env.observation_space.shape, env.action_space.shape
+    if tuple(demos.observations.shape[1:]) != tuple(obs_shape):
+        raise SpaceMismatchError(
+            f"demonstration observations have shape {demos.observations.shape[1:]}, the env's {obs_shape}"
+        )
+    if tuple(demos.actions.shape[1:]) != tuple(act_shape):
+        raise SpaceMismatchError(
+            f"demonstration actions have shape {demos.actions.shape[1:]}, the env's {act_shape}"
+        )
+    if method == "sac":
+        warnings.warn("method 'sac' learns without demonstrations; `demos` is ignored", stacklevel=3)
+        return None
+    return demos
+
+
+def _split(method: str, h: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """SB3 SAC kwargs (with net_arch/weight_decay folded into policy_kwargs) and the method's own."""
+    own = {k: h.pop(k) for k in list(h) if k in _METHOD_KEYS[method]}
+    policy_kwargs = dict(h.pop("policy_kwargs", None) or {})
+    policy_kwargs.setdefault("net_arch", h.pop("net_arch"))
+    wd = h.pop("weight_decay")
+    if wd:
+        policy_kwargs.setdefault("optimizer_kwargs", {}).setdefault("weight_decay", wd)
+    h["policy_kwargs"] = policy_kwargs
+    return h, own
+
+
+def build(
+    method: str,
+    env: Any,
+    *,
+    demos: Transitions | None,
+    seed: int | None,
+    hyper: dict[str, Any] | None = None,
+    tensorboard_log: str | None = None,
+) -> tuple[Any, list[Any]]:
+    """Build a comparison learner and the callbacks to pass to its ``learn``.
+
+    Note:
+        ``demos`` should carry the raw (sparse) rewards — ``to_transitions(ds, bonus=0)``: the
+        methods with R² (``r2``, ``stir2``) relabel them when they write them to their buffers, the
+        others keep them raw (SAC-Demo has "R² labels off"). ``sac`` learns without demonstrations.
+        ``bconly`` takes no env steps: its ``learn(total_timesteps)`` makes ``bc_updates`` (default
+        ``total_timesteps``) BC updates and counts each as one timestep, so callbacks that act every
+        N calls (evaluation, checkpoints) still work.
+
+    Example:
+        >>> from r2wrap.testing.envs import TaggedEnv
+        >>> model, callbacks = build("sac", TaggedEnv(), demos=None, seed=0, hyper={"net_arch": [8]})
+        >>> type(model).__name__, model.gamma, model.batch_size
+        ('SAC', 0.95, 64)
+        >>> build("bc", TaggedEnv(), demos=None, seed=0, hyper={"lambda_bc": -1.0})
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: `lambda_bc` should be a finite number >= 0. Received -1.0
+
+    Args:
+        method: one of :data:`METHODS`.
+        env: a gymnasium env or an SB3 VecEnv (any number of envs).
+        demos: the demonstrations, or None.
+        seed: the seed of SB3 (networks, sampling) — the env is seeded by its maker.
+        hyper: overrides of :func:`defaults` (SB3 SAC kwargs plus the method's weights).
+        tensorboard_log: SB3's tensorboard folder.
+
+    Returns:
+        The model (an SB3 ``SAC`` or subclass) and the callbacks for ``model.learn(..., callback=)``.
+
+    Raises:
+        InvalidParameterError: an unknown method or `hyper` key, a negative weight, or no demos for
+            a method that needs them.
+        SpaceMismatchError: demonstrations whose shapes differ from the env's.
+    """
+    m = _check_method(method)
+    h = _validate_hyper(m, hyper)
+    demos = _check_demos(m, env, demos)
+    sac_kwargs, own = _split(m, h)
+    from r2wrap.baselines import _builders
+
+    return _builders.BUILDERS[m](env, demos, own, sac_kwargs, seed=seed, tensorboard_log=tensorboard_log)
