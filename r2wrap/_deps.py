@@ -36,5 +36,5 @@ def require(module: str) -> ModuleType:
         extra = _EXTRA_OF.get(module.split(".")[0], "all")
         hint = f'run `pip install "r2wrap[{extra}]"`'
         if extra == "sb3":
-            hint = f"run `pip install torch==2.13.0` first, then `pip install \"r2wrap[{extra}]\"`"
+            hint = f'run `pip install torch==2.13.0` first, then `pip install "r2wrap[{extra}]"`'
         raise DependencyNotInstalled(f"{module} is not installed; {hint}") from exc

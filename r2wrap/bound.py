@@ -90,7 +90,7 @@ def check_bonus(
         >>> check_bonus(18.0, 100.0, 5, 0.95)
         Traceback (most recent call last):
         ...
-        r2wrap.errors.BonusAboveBoundError: `bonus` 18.0 is above the bound of eq. (1), 17.1025 for R=100.0, L=5, gamma=0.95; lower it or pass allow_above_bound=True
+        r2wrap.errors.BonusAboveBoundError: `bonus` 18.0 is above the bound of eq. (1), 17.1025 for R=100.0, ...
 
     Raises:
         InvalidParameterError: b < 0 or not finite, or R, L, γ invalid.

@@ -140,19 +140,28 @@ class EpisodeRelabeler:
         steps = self._steps[env_index]
         stacked = {k: np.stack([np.asarray(s[k]) for s in steps]) for k in steps[0]} if steps[0] else {}
         written = bonus if success else 0.0
-        rewards = relabel_rewards(raw, success, self.horizon, written, mode=self.mode)
+        rewards = relabel_rewards(raw, success, self.horizon, written, mode=self.mode).astype(np.float64)
         self._steps[env_index], self._rewards[env_index] = [], []
         return Episode(env_index, raw, rewards, success, truncated, written, rate, stacked)
 
     def push(
-        self, env_index: int, *, reward: float, terminated: bool, truncated: bool, success: bool, **fields: Any
+        self,
+        env_index: int,
+        *,
+        reward: float,
+        terminated: bool,
+        truncated: bool,
+        success: bool,
+        **fields: Any,
     ) -> Episode | None:
         """Push one transition of one env; return its episode, relabelled, if this step ended it."""
         self._check_index(env_index)
         self._append(env_index, reward, fields)
         if not (terminated or truncated):
             return None
-        episode = self._close(env_index, bool(success), bool(truncated), self.schedule.value, self.schedule.success_rate)
+        episode = self._close(
+            env_index, bool(success), bool(truncated), self.schedule.value, self.schedule.success_rate
+        )
         self.schedule.record(episode.success)
         self._finished.append(episode)
         return episode

@@ -117,9 +117,7 @@ def relabel_rewards(
         )
     succ = np.asarray(success, dtype=bool)
     if succ.size not in (1, lens.size):
-        raise InvalidParameterError(
-            f"`success` should hold one flag per episode ({lens.size}). Received {succ.size}"
-        )
+        raise InvalidParameterError(f"`success` should hold one flag per episode ({lens.size}). Received {succ.size}")
     mask = bonus_mask(lens, succ.reshape(-1) if succ.size > 1 else succ.reshape(()), horizon)
     out = r.copy()
     if m == "add":

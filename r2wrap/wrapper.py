@@ -139,7 +139,9 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         success = self._success(obs, env_reward, terminated, truncated, info)
         reward = float(env_reward) if self.keep_env_reward else (self.success_reward if success else 0.0)
         if not np.isfinite(reward):
-            raise InvalidParameterError(f"the env returned a non-finite reward {env_reward!r} at step {len(self._rewards)}")
+            raise InvalidParameterError(
+                f"the env returned a non-finite reward {env_reward!r} at step {len(self._rewards)}"
+            )
         terminated = bool(terminated) or (success and self.terminate_on_success)
         info["env_reward"], info["is_success"] = float(env_reward), success
         self._rewards.append(reward)

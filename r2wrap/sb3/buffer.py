@@ -1,0 +1,167 @@
+"""Replay buffers that add the R² bonus from the current schedule (for ``replay_buffer_class=``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer, ReplayBuffer
+
+from r2wrap.bound import validate_horizon
+from r2wrap.episodes import make_schedule
+from r2wrap.relabel import Mode, validate_mode
+from r2wrap.sb3._success import info_success
+from r2wrap.schedule import BonusSchedule
+
+__all__ = ["R2BufferMixin", "R2DictReplayBuffer", "R2NStepReplayBuffer", "R2ReplayBuffer"]
+
+
+class R2BufferMixin:
+    """The R² bookkeeping shared by the R² buffers (mixed in before an SB3 buffer class).
+
+    Note:
+        Per stored transition it keeps ``raw_rewards`` (what the env gave), ``steps_to_end`` (for the
+        final L+1 steps of a successful episode, the distance to its success step, 0 on it; -1
+        everywhere else: earlier steps, running, failed and truncated episodes) and ``is_demo``.
+        ``rewards`` — the array SB3's own ``sample()`` reads — holds ``raw + b_t`` (or ``b_t`` with ``mode="replace"``)
+        on the transitions with ``1 ≤ steps_to_end ≤ L``, with ``b_t`` the schedule's value now: it
+        is rewritten whenever the value changes (at most once per finished episode), so the decay
+        reaches transitions already stored while sampling stays SB3's own code, with no extra work
+        per batch. Being in ``rewards`` before sampling, the bonus enters n-step sums as a reward
+        (:class:`R2NStepReplayBuffer`). Steps of an episode that the ring buffer overwrote before
+        the episode ended are skipped, never mislabelled.
+    """
+
+    buffer_size: int
+    n_envs: int
+    pos: int
+    full: bool
+    rewards: np.ndarray
+
+    def __init__(
+        self,
+        *args: Any,
+        horizon: int = 5,
+        bonus: float | None = None,
+        success_reward: float = 100.0,
+        gamma: float | None = None,
+        schedule: BonusSchedule | None = None,
+        mode: Mode = "add",
+        schedule_kwargs: dict[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if isinstance(self, NStepReplayBuffer) and gamma is not None:
+            kwargs["gamma"] = gamma  # the n-step discount and the bound's gamma are the learner's one gamma
+        super().__init__(*args, **kwargs)
+        self.horizon = validate_horizon(horizon)
+        self.mode = validate_mode(mode)
+        self.success_reward = float(success_reward)
+        self.schedule = make_schedule(schedule, bonus, self.horizon, success_reward, gamma, **(schedule_kwargs or {}))
+        shape = (self.buffer_size, self.n_envs)
+        self.raw_rewards = np.zeros(shape, dtype=np.float32)
+        self.steps_to_end = np.full(shape, -1, dtype=np.int32)
+        self.is_demo = np.zeros(shape, dtype=bool)
+        self.bonus_mask = np.zeros(shape, dtype=bool)
+        self.rows_written = 0  # rows ever written; row of write k is k % buffer_size
+        self.episode_start = np.zeros(self.n_envs, dtype=np.int64)  # write count of each running episode's start
+        self.relabelled_episodes = 0
+        self._written_value = self.schedule.value
+
+    # -- the bonus -----------------------------------------------------------------------------
+    def refresh_bonus(self) -> None:
+        """Rewrite ``rewards`` on the bonus transitions from the schedule's current value."""
+        value = self.schedule.value
+        mask = self.bonus_mask
+        base = 0.0 if self.mode == "replace" else self.raw_rewards[mask]
+        self.rewards[mask] = base + value
+        self._written_value = value
+
+    def _maybe_refresh(self) -> None:
+        if self.schedule.value != self._written_value:
+            self.refresh_bonus()
+
+    def _mark(self, rows: np.ndarray, env: int | np.ndarray, steps: np.ndarray) -> None:
+        self.steps_to_end[rows, env] = steps
+        on = (steps >= 1) & (steps <= self.horizon)
+        self.bonus_mask[rows, env] = on
+        value = self.schedule.value
+        self.rewards[rows, env] = np.where(
+            on,
+            (0.0 if self.mode == "replace" else self.raw_rewards[rows, env]) + value,
+            self.raw_rewards[rows, env],
+        )
+
+    # -- online transitions --------------------------------------------------------------------
+    def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: list[dict[str, Any]]) -> None:
+        """SB3's ``add``, plus the R² bookkeeping; relabels each episode that ends here in success."""
+        row, count = self.pos, self.rows_written
+        done = np.asarray(done, dtype=bool).reshape(self.n_envs)
+        successes = [info_success(infos[e], int(e)) for e in np.flatnonzero(done)]
+        super().add(obs, next_obs, action, reward, done, infos)  # type: ignore[misc]
+        self.raw_rewards[row] = np.asarray(reward, dtype=np.float32).reshape(self.n_envs)
+        self.steps_to_end[row], self.is_demo[row], self.bonus_mask[row] = -1, False, False
+        self.rows_written += 1
+        for e, success in zip(np.flatnonzero(done), successes, strict=True):
+            if success:
+                # counts [first, count] are the episode's stored steps that are still in the buffer;
+                # e.g. size 4, start 2, count 7: counts 4..7 -> rows 0..3; counts 2, 3 were overwritten.
+                first = max(int(self.episode_start[e]), count - self.horizon, count + 1 - self.buffer_size)
+                counts = np.arange(first, count + 1)
+                self._mark(counts % self.buffer_size, int(e), count - counts)
+                self.relabelled_episodes += 1
+            self.episode_start[e] = count + 1
+            self.schedule.record(success)
+        if len(successes):
+            self._maybe_refresh()
+
+    # -- demonstrations ------------------------------------------------------------------------
+    def _after_demo_rows(self, rows: np.ndarray, raw: np.ndarray, steps: np.ndarray, is_demo: np.ndarray) -> None:
+        """Record metadata for rows that ``add_demonstrations`` wrote (arrays of shape (m, n_envs))."""
+        self.raw_rewards[rows] = raw
+        self.is_demo[rows] = is_demo
+        self.steps_to_end[rows] = steps
+        on = (steps >= 1) & (steps <= self.horizon)
+        self.bonus_mask[rows] = on
+        self.rewards[rows] = np.where(on, (0.0 if self.mode == "replace" else raw) + self.schedule.value, raw)
+        self.rows_written += len(rows)
+        # A running episode cannot straddle demo rows: its earlier steps will simply get no bonus.
+        self.episode_start[:] = self.rows_written
+
+
+class R2ReplayBuffer(R2BufferMixin, ReplayBuffer):
+    """SB3's ``ReplayBuffer`` with the R² bonus added from the current schedule.
+
+    Note:
+        Use it as ``SAC(..., replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=dict(horizon=5,
+        gamma=0.95))``. The bonus defaults to the largest eq. (1) allows for ``success_reward`` and
+        ``gamma``; pass the learner's ``gamma`` (without it the undiscounted, looser bound is used).
+        Success is read from each finished episode's info (``is_success``, as
+        :class:`r2wrap.RewardRelabelWrapper` writes, or ``success``). The buffer owns the schedule
+        (ζ over every sub-env's episodes): do not combine it with :class:`r2wrap.sb3.R2Callback`,
+        which would add the bonus a second time. See :class:`R2BufferMixin` for the bookkeeping.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> obs_space = gym.spaces.Box(-1, 1, (2,)); act_space = gym.spaces.Box(-1, 1, (1,))
+        >>> buf = R2ReplayBuffer(10, obs_space, act_space, horizon=2, bonus=5.0,
+        ...                      schedule_kwargs=dict(adaptive=False))
+        >>> z = np.zeros((1, 2)); a = np.zeros((1, 1))
+        >>> for t in range(4):
+        ...     done = t == 3
+        ...     buf.add(z, z, a, np.array([100.0 * done]), np.array([done]), [{"is_success": done}])
+        >>> buf.rewards[:4, 0], buf.steps_to_end[:4, 0]
+        (array([  0.,   5.,   5., 100.], dtype=float32), array([-1,  2,  1,  0], dtype=int32))
+    """
+
+
+class R2NStepReplayBuffer(R2BufferMixin, NStepReplayBuffer):
+    """SB3's ``NStepReplayBuffer`` with the R² bonus: the bonus enters the n-step sum as a reward.
+
+    Note:
+        ``replay_buffer_kwargs=dict(n_steps=5, gamma=0.95, horizon=5)``: one ``gamma`` serves both the
+        n-step discount and the bound of eq. (1).
+    """
+
+
+class R2DictReplayBuffer(R2BufferMixin, DictReplayBuffer):
+    """SB3's ``DictReplayBuffer`` (dict observations) with the R² bonus from the current schedule."""

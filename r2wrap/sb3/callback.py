@@ -1,0 +1,155 @@
+"""``R2Callback``: relabel each successful episode in ``model.replay_buffer`` once it has ended."""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+from r2wrap.bound import validate_horizon
+from r2wrap.episodes import make_schedule
+from r2wrap.errors import InvalidParameterError
+from r2wrap.relabel import Mode, validate_mode
+from r2wrap.sb3._success import info_success
+from r2wrap.sb3.buffer import R2BufferMixin
+from r2wrap.schedule import BonusSchedule
+
+__all__ = ["R2Callback"]
+
+#: The attribute of the model that carries the schedule, so ``model.save`` keeps it.
+MODEL_ATTR = "r2_schedule"
+
+
+class R2Callback(BaseCallback):
+    """The R² episode-buffer callback for any SB3 off-policy algorithm (SAC, TD3, DDPG, DQN).
+
+    Note:
+        For every env index it remembers the buffer rows of the running episode's last L+1 steps;
+        when an episode ends in success, the L non-final steps before the success step get the bonus,
+        added in place to ``model.replay_buffer.rewards`` (frozen at that moment, as in the authors'
+        code; :class:`r2wrap.sb3.R2ReplayBuffer` instead applies the current bonus at sample time).
+        Failed and truncated episodes are left alone. Steps that the ring buffer has already
+        overwritten are skipped, never mislabelled; if something else writes the buffer during an
+        episode (``pos`` jumps), that episode's earlier steps are skipped too.
+
+        All episodes that end in the same env step get the same bonus, ``schedule.value`` before any
+        of them is recorded; then each outcome is recorded, so ζ counts the episodes of all sub-envs.
+        The schedule is stored on the model (``model.r2_schedule``), so ``model.save`` keeps it and a
+        new ``R2Callback`` on the loaded model continues it. Logs ``r2/bonus``, ``r2/success_rate``
+        and ``r2/relabelled_episodes``.
+
+        With ``HerReplayBuffer`` the bonus goes to the stored (real) transitions; HER's virtual
+        transitions get their reward from ``compute_reward`` at sample time and no bonus.
+
+    Example:
+        >>> import gymnasium as gym, r2wrap
+        >>> from stable_baselines3 import SAC
+        >>> from r2wrap.testing.envs import TaggedEnv
+        >>> env = r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=4, max_episode_steps=6))
+        >>> model = SAC("MlpPolicy", env, gamma=0.95, learning_starts=100, seed=0)
+        >>> cb = R2Callback(horizon=2, bonus=10.0, adaptive=False)
+        >>> _ = model.learn(8, callback=cb)
+        >>> model.replay_buffer.rewards[:8, 0]
+        array([  0.,  10.,  10., 100.,   0.,  10.,  10., 100.], dtype=float32)
+
+    Args:
+        horizon: L.
+        bonus: b (default: the largest eq. (1) allows for the env's R and the model's gamma).
+        schedule: a ready :class:`r2wrap.BonusSchedule` instead of ``bonus`` and its options.
+        mode: "add" or "replace".
+        success_reward: R for the bound (default: read from the :class:`r2wrap.RewardRelabelWrapper`
+            inside the env, else 100).
+        allow_above_bound: warn instead of raising when b is above eq. (1).
+        **schedule_kwargs: window, adaptive, decay, patience, decay_episodes, min_improvement.
+
+    Raises:
+        InvalidParameterError: on an on-policy algorithm, with an R² replay buffer, or bad L/b/mode.
+    """
+
+    def __init__(
+        self,
+        horizon: int = 5,
+        bonus: float | None = None,
+        schedule: BonusSchedule | None = None,
+        mode: Mode = "add",
+        success_reward: float | None = None,
+        allow_above_bound: bool = False,
+        verbose: int = 0,
+        **schedule_kwargs: Any,
+    ) -> None:
+        super().__init__(verbose)
+        self.horizon = validate_horizon(horizon)
+        self.mode = validate_mode(mode)
+        self._bonus, self._success_reward = bonus, success_reward
+        self._schedule_kwargs = dict(schedule_kwargs, allow_above_bound=allow_above_bound)
+        if schedule is not None:
+            make_schedule(schedule, bonus, self.horizon, 100.0, None, **schedule_kwargs)  # validates the mix
+        self._given_schedule = schedule
+        self.schedule: BonusSchedule | None = schedule
+        self.relabelled_episodes = 0
+
+    def _init_callback(self) -> None:
+        model = self.model
+        if not isinstance(model, OffPolicyAlgorithm) or not isinstance(model.replay_buffer, ReplayBuffer):
+            raise InvalidParameterError(
+                "R2Callback needs an off-policy algorithm with a replay buffer (SAC, TD3, DDPG, DQN). "
+                f"Received {type(model).__name__}"
+            )
+        if isinstance(model.replay_buffer, R2BufferMixin):
+            raise InvalidParameterError(
+                f"the model's replay buffer is an {type(model.replay_buffer).__name__}, which adds the bonus "
+                "itself; use either it or R2Callback, not both"
+            )
+        self.buffer = model.replay_buffer
+        if self.schedule is None:
+            self.schedule = getattr(model, MODEL_ATTR, None)
+        if self.schedule is None:
+            r = self._success_reward if self._success_reward is not None else self._env_success_reward()
+            self.schedule = make_schedule(None, self._bonus, self.horizon, r, model.gamma, **self._schedule_kwargs)
+        setattr(model, MODEL_ATTR, self.schedule)
+        n = self.training_env.num_envs
+        self._rows: list[deque[int]] = [deque(maxlen=self.horizon + 1) for _ in range(n)]
+        self._expected_pos: int | None = None
+
+    def _env_success_reward(self) -> float:
+        try:
+            values = self.training_env.get_attr("success_reward")
+        except AttributeError:
+            return 100.0
+        return float(values[0])
+
+    def _on_step(self) -> bool:
+        assert self.schedule is not None  # set in _init_callback
+        pos = int(self.buffer.pos)
+        if self._expected_pos is not None and pos != self._expected_pos:
+            for rows in self._rows:  # the buffer was written by someone else: forget, never mislabel
+                rows.clear()
+        self._expected_pos = (pos + 1) % self.buffer.buffer_size
+        dones = np.asarray(self.locals["dones"], dtype=bool)
+        infos = self.locals["infos"]
+        for rows in self._rows:
+            if len(rows) and rows[0] == pos:  # this step overwrites the oldest remembered row
+                rows.popleft()
+            rows.append(pos)
+        ended = np.flatnonzero(dones)
+        if ended.size:
+            bonus = self.schedule.value
+            outcomes = [info_success(infos[e], int(e)) for e in ended]
+            for e, success in zip(ended, outcomes, strict=True):
+                idx = np.asarray(self._rows[e], dtype=np.int64)[:-1]  # the last row is this step: it keeps R
+                if success and idx.size and bonus > 0:
+                    current = self.buffer.rewards[idx, e]
+                    self.buffer.rewards[idx, e] = bonus if self.mode == "replace" else current + bonus
+                if success:
+                    self.relabelled_episodes += 1
+                self._rows[e].clear()
+            for success in outcomes:
+                self.schedule.record(success)
+            self.logger.record("r2/bonus", bonus)
+            self.logger.record("r2/success_rate", self.schedule.success_rate)
+            self.logger.record("r2/relabelled_episodes", self.relabelled_episodes)
+        return True

@@ -1,0 +1,159 @@
+"""Writing whole demonstration episodes into an SB3 replay buffer, labelled the R² way."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
+
+from r2wrap.bound import max_bonus, validate_bonus, validate_horizon
+from r2wrap.errors import InvalidParameterError, SpaceMismatchError
+from r2wrap.relabel import Mode, bonus_mask, validate_mode
+from r2wrap.sb3.buffer import R2BufferMixin
+from r2wrap.transitions import Transitions
+
+__all__ = ["add_demonstrations", "as_transitions"]
+
+
+def as_transitions(demos: Any) -> Transitions:
+    """A :class:`Transitions` from a Minari dataset, an iterable of Minari episodes, or Transitions."""
+    if isinstance(demos, Transitions):
+        return demos
+    from r2wrap.datasets import to_transitions
+
+    return to_transitions(demos, bonus=0.0)
+
+
+def _check_spaces(buffer: ReplayBuffer, demos: Transitions) -> None:
+    obs_shape, act_shape = tuple(demos.observations.shape[1:]), tuple(demos.actions.shape[1:])
+    want_obs, want_act = tuple(buffer.obs_shape), (buffer.action_dim,)
+    if obs_shape != want_obs or act_shape != want_act:
+        raise SpaceMismatchError(
+            f"demonstrations do not match the buffer: observations {obs_shape} vs the buffer's {want_obs}, "
+            f"actions {act_shape} vs the buffer's {want_act}"
+        )
+
+
+def _layout(n: int, n_envs: int) -> np.ndarray:
+    """Index matrix (rows, n_envs): column c holds consecutive transitions, so n-step sums stay
+    inside episodes. ``n`` transitions fill ``ceil(n / n_envs)`` rows; the few cells left in the
+    last column repeat the first transitions (at most n_envs - 1 duplicates).
+
+    Example:
+        >>> _layout(5, 2)
+        array([[0, 3],
+               [1, 4],
+               [2, 0]])
+    """
+    rows = -(-n // n_envs)
+    order = np.concatenate([np.arange(n), np.arange(rows * n_envs - n) % n])
+    return order.reshape(n_envs, rows).T
+
+
+def add_demonstrations(
+    buffer: ReplayBuffer,
+    demos: Any,
+    *,
+    horizon: int = 5,
+    bonus: float | None = None,
+    success_reward: float | None = None,
+    gamma: float | None = None,
+    relabel: bool = True,
+    mode: Mode = "add",
+) -> int:
+    """Write whole demonstration episodes into ``buffer``, labelled the R² way; return how many.
+
+    Note:
+        Each episode's final transition keeps its reward (R on success) and, when ``relabel`` is
+        on and the episode succeeded, the L non-final transitions before it get the bonus b.
+        Into an :class:`r2wrap.sb3.R2ReplayBuffer` the bonus follows that buffer's schedule (pass no
+        ``bonus``); into any other SB3 buffer b is written once (default: the largest eq. (1) allows
+        for R and ``gamma``). The writes are vectorized: one array assignment per field. With
+        ``n_envs > 1`` each env column holds consecutive transitions; where an episode is split
+        between two columns its last transition in the first column is marked as a time-limit
+        truncation (bootstrapped, never terminal), so 1-step and n-step targets stay exact. Call it
+        before ``learn()`` or between episodes: the bonus of an episode running across the write is
+        skipped. Dict observations (``DictReplayBuffer``) are not supported yet.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> from r2wrap.transitions import Transitions
+        >>> buf = ReplayBuffer(100, gym.spaces.Box(-1, 1, (2,)), gym.spaces.Box(-1, 1, (1,)))
+        >>> ends = np.array([3, 2, 1, 0])
+        >>> demo = Transitions(np.zeros((4, 2)), np.zeros((4, 1)), np.array([0, 0, 0, 100.0]),
+        ...     np.zeros((4, 2)), ends == 0, np.zeros(4, bool), ends, np.ones(4, bool), np.ones(4, bool))
+        >>> add_demonstrations(buf, demo, horizon=2, bonus=5.0)
+        4
+        >>> buf.rewards[:4, 0]
+        array([  0.,   5.,   5., 100.], dtype=float32)
+
+    Args:
+        buffer: an SB3 replay buffer (``model.replay_buffer``).
+        demos: a ``minari.MinariDataset``, an iterable of Minari episodes, or a ``Transitions``.
+        horizon: L.
+        bonus: b for a plain buffer (default: ``max_bonus(R, L, gamma)``).
+        success_reward: R (default: the R² buffer's, else 100).
+        gamma: the learner's discount, for the default bonus.
+        relabel: False writes the rewards as they are (SAC-Demo).
+        mode: "add" or "replace".
+
+    Raises:
+        SpaceMismatchError: the demos' observation/action shapes differ from the buffer's (both named).
+        InvalidParameterError: a bonus given for an R² buffer, bad L/b/mode, more demos than the buffer holds,
+            non-finite rewards.
+    """
+    if not isinstance(buffer, ReplayBuffer) or isinstance(buffer, DictReplayBuffer):
+        raise InvalidParameterError(
+            "`buffer` should be an SB3 ReplayBuffer with array observations (ReplayBuffer, NStepReplayBuffer, "
+            f"R2ReplayBuffer, R2NStepReplayBuffer). Received {type(buffer).__name__}"
+        )
+    L, m = validate_horizon(horizon), validate_mode(mode)
+    t = as_transitions(demos)
+    _check_spaces(buffer, t)
+    raw = np.asarray(t.rewards, dtype=np.float32)
+    if not np.isfinite(raw).all():
+        raise InvalidParameterError("demonstration rewards should be finite; nothing was written")
+    n = len(t)
+    idx = _layout(n, buffer.n_envs)
+    rows_needed = idx.shape[0]
+    if rows_needed > buffer.buffer_size:
+        raise InvalidParameterError(
+            f"{n} demonstration transitions need {rows_needed} rows per env; the buffer holds {buffer.buffer_size}"
+        )
+    is_r2 = isinstance(buffer, R2BufferMixin)
+    if is_r2 and bonus is not None:
+        raise InvalidParameterError(
+            "`bonus` is set by the R2 buffer's schedule; pass it as replay_buffer_kwargs, not here. "
+            f"Received bonus={bonus!r}"
+        )
+    lengths = t.lengths
+    ends = np.cumsum(lengths) - 1
+    mask = bonus_mask(lengths, np.asarray(t.success, dtype=bool)[ends], L) if relabel else np.zeros(n, bool)
+    steps = np.asarray(t.steps_to_end, dtype=np.int64)
+    terminal = np.asarray(t.terminations, dtype=bool)
+    timeout = np.asarray(t.truncations, dtype=bool) & ~terminal
+    # A column that ends inside an episode: bootstrap there, as at a time limit.
+    cut = np.zeros(idx.shape, dtype=bool)
+    cut[-1] = steps[idx[-1]] != 0
+
+    rows = (buffer.pos + np.arange(rows_needed)) % buffer.buffer_size
+    buffer.observations[rows] = np.asarray(t.observations)[idx].reshape(buffer.observations[rows].shape)
+    buffer.next_observations[rows] = np.asarray(t.next_observations)[idx].reshape(buffer.observations[rows].shape)
+    buffer.actions[rows] = np.asarray(t.actions)[idx].reshape(buffer.actions[rows].shape)
+    buffer.dones[rows] = (terminal | timeout)[idx] | cut
+    buffer.timeouts[rows] = timeout[idx] | cut
+    if isinstance(buffer, R2BufferMixin):
+        # The R2 buffer keeps the distance to the success for the bonus steps and the final one.
+        kept = np.where(mask | (relabel & (steps == 0) & np.asarray(t.success, dtype=bool)), steps, -1)
+        buffer._after_demo_rows(rows, raw[idx], kept[idx].astype(np.int32), np.ones(idx.shape, dtype=bool))
+    else:
+        b = 0.0
+        if relabel:
+            b = validate_bonus(max_bonus(success_reward or 100.0, L, gamma) if bonus is None else bonus)
+        labelled = raw.copy()
+        labelled[mask] = (0.0 if m == "replace" else labelled[mask]) + b
+        buffer.rewards[rows] = labelled[idx]
+    buffer.full = buffer.full or buffer.pos + rows_needed >= buffer.buffer_size
+    buffer.pos = int((buffer.pos + rows_needed) % buffer.buffer_size)
+    return n
