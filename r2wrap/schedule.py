@@ -31,9 +31,9 @@ class BonusSchedule:
         The plateau count starts only once ``window`` episodes have been recorded and some success
         has been seen: an agent that has never succeeded keeps its full bonus. Once the decay has
         started it runs to 0 (the paper: the final phase of training is the true sparse problem).
-        ``adaptive=False`` drops the (1 − ζ) factor, ``decay=False`` the decay. The state (recent outcomes, best ζ, counters) saves with
-        :meth:`state_dict` and restores with :meth:`load_state_dict`, so a resumed run continues
-        exactly where it stopped.
+        ``adaptive=False`` drops the (1 − ζ) factor, ``decay=False`` the decay. The state (recent
+        outcomes, best ζ, counters) saves with :meth:`state_dict` and restores with
+        :meth:`load_state_dict`, so a resumed run continues exactly where it stopped.
 
     Example:
         >>> s = BonusSchedule(10.0, window=4, patience=2, decay_episodes=2)
