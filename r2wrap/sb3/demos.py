@@ -55,7 +55,7 @@ def add_demonstrations(
     buffer: ReplayBuffer,
     demos: Any,
     *,
-    horizon: int = 5,
+    horizon: int | None = None,
     bonus: float | None = None,
     success_reward: float | None = None,
     gamma: float | None = None,
@@ -91,7 +91,7 @@ def add_demonstrations(
     Args:
         buffer: an SB3 replay buffer (``model.replay_buffer``).
         demos: a ``minari.MinariDataset``, an iterable of Minari episodes, or a ``Transitions``.
-        horizon: L.
+        horizon: L (default 5; an R² buffer's own).
         bonus: b for a plain buffer (default: ``max_bonus(R, L, gamma)``).
         success_reward: R (default: the R² buffer's, else 100).
         gamma: the learner's discount, for the default bonus.
@@ -108,7 +108,13 @@ def add_demonstrations(
             "`buffer` should be an SB3 ReplayBuffer with array observations (ReplayBuffer, NStepReplayBuffer, "
             f"R2ReplayBuffer, R2NStepReplayBuffer). Received {type(buffer).__name__}"
         )
-    L, m = validate_horizon(horizon), validate_mode(mode)
+    is_r2 = isinstance(buffer, R2BufferMixin)
+    if is_r2 and horizon is not None and horizon != buffer.horizon:
+        raise InvalidParameterError(
+            f"`horizon` is the R2 buffer's ({buffer.horizon}); pass the same or none. Received {horizon!r}"
+        )
+    L = buffer.horizon if is_r2 else validate_horizon(5 if horizon is None else horizon)
+    m = validate_mode(mode)
     t = as_transitions(demos)
     _check_spaces(buffer, t)
     raw = np.asarray(t.rewards, dtype=np.float32)
@@ -121,12 +127,14 @@ def add_demonstrations(
         raise InvalidParameterError(
             f"{n} demonstration transitions need {rows_needed} rows per env; the buffer holds {buffer.buffer_size}"
         )
-    is_r2 = isinstance(buffer, R2BufferMixin)
     if is_r2 and bonus is not None:
         raise InvalidParameterError(
             "`bonus` is set by the R2 buffer's schedule; pass it as replay_buffer_kwargs, not here. "
             f"Received bonus={bonus!r}"
         )
+    b = 0.0  # validated before anything is written: a bad input leaves the buffer as it was
+    if relabel and not is_r2:
+        b = validate_bonus(max_bonus(success_reward or 100.0, L, gamma) if bonus is None else bonus)
     lengths = t.lengths
     ends = np.cumsum(lengths) - 1
     mask = bonus_mask(lengths, np.asarray(t.success, dtype=bool)[ends], L) if relabel else np.zeros(n, bool)
@@ -148,9 +156,6 @@ def add_demonstrations(
         kept = np.where(mask | (relabel & (steps == 0) & np.asarray(t.success, dtype=bool)), steps, -1)
         buffer._after_demo_rows(rows, raw[idx], kept[idx].astype(np.int32), np.ones(idx.shape, dtype=bool))
     else:
-        b = 0.0
-        if relabel:
-            b = validate_bonus(max_bonus(success_reward or 100.0, L, gamma) if bonus is None else bonus)
         labelled = raw.copy()
         labelled[mask] = (0.0 if m == "replace" else labelled[mask]) + b
         buffer.rewards[rows] = labelled[idx]
