@@ -167,7 +167,8 @@ def test_next_to_her_bonus_goes_to_real_transitions() -> None:
     model.learn(300, callback=cb)
     buf = model.replay_buffer
     assert cb.relabelled_episodes > 0
-    for start, length in {(int(s), int(n)) for s, n in zip(buf.ep_start[: buf.pos, 0], buf.ep_length[: buf.pos, 0])}:
+    episodes = {(int(s), int(n)) for s, n in zip(buf.ep_start[: buf.pos, 0], buf.ep_length[: buf.pos, 0], strict=True)}
+    for start, length in episodes:
         if length == 0 or start + length > buf.pos:
             continue
         rewards = buf.rewards[start : start + length, 0]

@@ -114,7 +114,7 @@ def test_inside_gymnasium_vector_env() -> None:
     envs.reset(seed=0)
     seen = {}
     for _ in range(3):
-        _, r, term, trunc, info = envs.step(envs.action_space.sample())
+        info = envs.step(envs.action_space.sample())[4]
         if "r2" in info:
             for i in np.flatnonzero(info["_r2"]):
                 seen[i] = info["r2"]["rewards"][i]
