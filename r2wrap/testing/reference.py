@@ -1,0 +1,130 @@
+"""The slow, obvious reference of R²'s labels for tagged episodes (plain Python loops, no r2wrap maths).
+
+:func:`r2wrap.testing.assert_relabelled` compares stored rewards with these; they are written from
+the method's definition (METHOD-NOTES: final R, the previous L get b, failures and truncations
+untouched; ζ over the last ``window`` episodes; episodes that end in the same step share a bonus),
+one step at a time, so that a bug in r2wrap's vectorized code cannot hide itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from r2wrap.testing.envs import TaggedEnv, tagged_envs
+
+__all__ = ["EpisodeTruth", "episode_timeline", "episode_truth", "reference_bonuses", "reference_rewards"]
+
+
+@dataclass(frozen=True)
+class EpisodeTruth:
+    """What really happened in one episode of a :class:`~r2wrap.testing.envs.TaggedEnv` in R² form.
+
+    Attributes:
+        env_id: the sub-env.
+        episode: the episode index (0 for the first episode after construction).
+        length: number of transitions (the success step when it succeeded, else the time limit).
+        success: whether it ended in success.
+    """
+
+    env_id: int
+    episode: int
+    length: int
+    success: bool
+
+
+def episode_truth(env: TaggedEnv, episode: int) -> EpisodeTruth:
+    """The truth of ``episode`` of ``env``, assuming the episode ends at its first success.
+
+    Example:
+        >>> episode_truth(TaggedEnv(success_at=[3, None, 12], max_episode_steps=10), 0)
+        EpisodeTruth(env_id=0, episode=0, length=3, success=True)
+        >>> [episode_truth(TaggedEnv(success_at=[3, None, 12], max_episode_steps=10), k).length for k in (1, 2)]
+        [10, 10]
+    """
+    step = env.success_step(episode)
+    if step is not None and 1 <= step <= env.max_episode_steps:
+        return EpisodeTruth(env.env_id, episode, int(step), True)
+    return EpisodeTruth(env.env_id, episode, env.max_episode_steps, False)
+
+
+def reference_rewards(
+    truth: EpisodeTruth, *, horizon: int, bonus: float, success_reward: float = 100.0, mode: str = "add"
+) -> list[float]:
+    """The rewards R² gives a finished episode, one Python loop iteration per step.
+
+    The env gives ``success_reward`` on the success step and 0 elsewhere; when the episode
+    succeeded, each of the ``horizon`` steps before the final one gets the bonus (added, or
+    written in place with ``mode="replace"``); failed and truncated episodes keep their rewards.
+
+    Example:
+        >>> reference_rewards(EpisodeTruth(0, 0, 4, True), horizon=2, bonus=5.0)
+        [0.0, 5.0, 5.0, 100.0]
+        >>> reference_rewards(EpisodeTruth(0, 0, 3, False), horizon=2, bonus=5.0)
+        [0.0, 0.0, 0.0]
+    """
+    out = []
+    for step in range(truth.length):
+        is_final = step == truth.length - 1
+        reward = success_reward if (truth.success and is_final) else 0.0
+        steps_before_end = truth.length - 1 - step
+        if truth.success and 1 <= steps_before_end <= horizon:
+            reward = reward + bonus if mode == "add" else bonus
+        out.append(float(reward))
+    return out
+
+
+def episode_timeline(env: Any, n_steps: int) -> list[tuple[int, EpisodeTruth]]:
+    """The episodes that end within ``n_steps`` synchronous vector steps, as ``(step, truth)`` in end order.
+
+    Sub-envs restart right after an episode ends (SB3's ``DummyVecEnv``, Gymnasium's ``SAME_STEP``
+    autoreset); episodes that end in the same step are listed in sub-env order.
+
+    Example:
+        >>> [(t, e.env_id, e.episode) for t, e in episode_timeline([TaggedEnv(2, env_id=0), TaggedEnv(3, env_id=1)], 4)]
+        [(2, 0, 0), (3, 1, 0), (4, 0, 1)]
+    """
+    envs = tagged_envs(env)
+    episode = {i: 0 for i in envs}
+    taken = {i: 0 for i in envs}
+    out = []
+    for step in range(1, n_steps + 1):
+        for i in sorted(envs):
+            taken[i] += 1
+            truth = episode_truth(envs[i], episode[i])
+            if taken[i] == truth.length:
+                out.append((step, truth))
+                episode[i], taken[i] = episode[i] + 1, 0
+    return out
+
+
+def reference_bonuses(
+    env: Any, n_steps: int, *, bonus: float, window: int = 100, adaptive: bool = True
+) -> tuple[dict[tuple[int, int], float], float]:
+    """The bonus each episode gets when it ends, frozen then, and the schedule's value after ``n_steps``.
+
+    ``value = bonus · (1 − ζ)`` (or ``bonus`` when not adaptive), ζ the success fraction of the
+    last ``window`` ended episodes (0 before any). Episodes ending in the same step all get the value
+    from before any of them is counted. The decay is not modelled: use it with ``decay=False``.
+
+    Example:
+        >>> bonuses, now = reference_bonuses(TaggedEnv([1, None], max_episode_steps=2), 4, bonus=10.0, window=2)
+        >>> bonuses, now
+        ({(0, 0): 10.0, (0, 1): 0.0, (0, 2): 5.0}, 5.0)
+    """
+    outcomes: list[bool] = []
+    per_episode: dict[tuple[int, int], float] = {}
+
+    def value() -> float:
+        recent = outcomes[-window:]
+        rate = sum(recent) / len(recent) if recent else 0.0
+        return bonus * (1.0 - rate) if adaptive else bonus
+
+    timeline = episode_timeline(env, n_steps)
+    for step in sorted({t for t, _ in timeline}):
+        ending = [truth for t, truth in timeline if t == step]
+        now = value()
+        for truth in ending:
+            per_episode[(truth.env_id, truth.episode)] = now if truth.success else 0.0
+        outcomes += [truth.success for truth in ending]
+    return per_episode, value()

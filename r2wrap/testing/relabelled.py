@@ -1,0 +1,336 @@
+"""``assert_relabelled``: check every stored reward against the truth of its tagged episode.
+
+The truth comes from a slow, obvious reference (a plain Python loop over the steps of each
+episode, written from the method's definition), never from r2wrap's own vectorized functions, so
+that a bug there cannot hide itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from r2wrap.errors import InvalidParameterError
+from r2wrap.testing.envs import tagged_envs
+from r2wrap.testing.reference import EpisodeTruth, episode_truth, reference_rewards
+
+__all__ = ["Checked", "RelabelAssertionError", "assert_relabelled"]
+
+BonusSpec = float | Mapping[tuple[int, int], float] | Callable[[int, int], float]
+_SHOWN = 10  # mismatches spelled out in the failure message
+
+
+class RelabelAssertionError(AssertionError):
+    """Some stored transitions do not carry the reward R² should have given them."""
+
+
+@dataclass(frozen=True)
+class Checked:
+    """What :func:`assert_relabelled` looked at (to make sure a test checked something).
+
+    Attributes:
+        transitions: stored transitions checked.
+        episodes: distinct episodes they belong to.
+        ended: of those, episodes that had ended (relabelled when successful).
+        successful: ended episodes that succeeded.
+        running: episodes still running (their rewards must be raw).
+        bonus_transitions: transitions that should carry the bonus.
+    """
+
+    transitions: int
+    episodes: int
+    ended: int
+    successful: int
+    running: int
+    bonus_transitions: int
+
+
+@dataclass
+class _Rows:
+    """Stored transitions flattened: the tag of each, its reward and where it sits."""
+
+    tags: NDArray[np.int64]  # (N, 3): env_id, episode, step (0-based, from the pre-step observation)
+    rewards: NDArray[np.float64]
+    where: list[str]
+    steps_to_end: NDArray[np.int64] | None = None
+    success: NDArray[np.bool_] | None = None
+    stored_steps_to_end_unknown: int | None = None  # the value a buffer uses for "not known yet"
+
+
+def _tags(obs: Any, name: str) -> NDArray[np.int64]:
+    arr = np.asarray(obs, dtype=np.float64)
+    arr = arr.reshape(-1, arr.shape[-1]) if arr.ndim >= 1 else arr.reshape(0, 0)
+    if arr.shape[-1] < 3 or not np.array_equal(arr[:, :3], np.round(arr[:, :3])) or (arr[:, :3] < 0).any():
+        raise InvalidParameterError(
+            f"`{name}` should hold TaggedEnv observations ([env_id, episode, step, ...], whole "
+            f"non-negative numbers). Received shape {np.shape(obs)}"
+        )
+    return arr[:, :3].astype(np.int64)
+
+
+def _pick_obs(obs: Any, obs_key: str | None) -> Any:
+    if isinstance(obs, Mapping):
+        key = obs_key or ("observation" if "observation" in obs else next(iter(obs), None))
+        if key not in obs:
+            raise InvalidParameterError(f"`obs_key` {key!r} is not among the observation keys {sorted(obs)}")
+        return obs[key]
+    return obs
+
+
+def _from_arrays(source: Any, obs_key: str | None) -> _Rows:
+    def get(*names: str) -> Any:
+        for n in names:
+            value = source.get(n) if isinstance(source, Mapping) else getattr(source, n, None)
+            if value is not None:
+                return value
+        return None
+
+    obs, rewards = get("observations", "obs"), get("rewards", "reward")
+    if obs is None or rewards is None:
+        raise InvalidParameterError(
+            "`source` should have `observations` and `rewards` (a Transitions, a mapping of arrays, a list "
+            f"of Episode or an SB3 replay buffer). Received {type(source).__name__}"
+        )
+    tags = _tags(_pick_obs(obs, obs_key), "observations")
+    r = np.asarray(rewards, dtype=np.float64).reshape(-1)
+    if r.size != len(tags):
+        raise InvalidParameterError(
+            f"`rewards` should have one entry per observation ({len(tags)}). Received shape {np.shape(rewards)}"
+        )
+    ste, succ = get("steps_to_end"), get("success")
+    return _Rows(
+        tags,
+        r,
+        [f"transition {i}" for i in range(len(r))],
+        None if ste is None else np.asarray(ste, dtype=np.int64).reshape(-1),
+        None if succ is None else np.asarray(succ, dtype=bool).reshape(-1),
+    )
+
+
+def _from_episodes(episodes: Sequence[Any], obs_key: str | None) -> _Rows:
+    tags, rewards, where, success = [], [], [], []
+    for k, ep in enumerate(episodes):
+        obs = ep.fields.get("observations", ep.fields.get("obs"))
+        if obs is None:
+            raise InvalidParameterError(
+                f"episode {k} has no `obs` or `observations` field (push them with push(..., obs=obs)). "
+                f"Received fields {sorted(ep.fields)}"
+            )
+        t = _tags(_pick_obs(obs, obs_key), f"episodes[{k}].fields['obs']")
+        if len(t) != ep.length:
+            raise InvalidParameterError(f"episode {k} has {ep.length} rewards but {len(t)} observations")
+        tags.append(t)
+        rewards.append(np.asarray(ep.rewards, dtype=np.float64))
+        where += [f"episodes[{k}] step {i}" for i in range(ep.length)]
+        success.append(np.full(ep.length, bool(ep.success)))
+    if not tags:
+        return _Rows(np.zeros((0, 3), np.int64), np.zeros(0), [])
+    return _Rows(np.concatenate(tags), np.concatenate(rewards), where, None, np.concatenate(success))
+
+
+def _from_sb3_buffer(buffer: Any, obs_key: str | None) -> _Rows:
+    size = buffer.buffer_size if buffer.full else buffer.pos
+    n_envs = buffer.n_envs
+    obs = _pick_obs(buffer.observations, obs_key)
+    obs = np.asarray(obs)[:size]
+    tags = _tags(obs, "buffer.observations")
+    rewards = np.asarray(buffer.rewards[:size], dtype=np.float64).reshape(-1)
+    where = [f"buffer[{i // n_envs}, env {i % n_envs}]" for i in range(size * n_envs)]
+    ste = getattr(buffer, "steps_to_end", None)
+    rows = _Rows(tags, rewards, where)
+    if ste is not None:
+        rows.steps_to_end = np.asarray(ste[:size], dtype=np.int64).reshape(-1)
+        rows.stored_steps_to_end_unknown = -1
+    return rows
+
+
+def _rows(source: Any, obs_key: str | None) -> _Rows:
+    if hasattr(source, "buffer_size") and hasattr(source, "pos") and hasattr(source, "full"):
+        return _from_sb3_buffer(source, obs_key)
+    if isinstance(source, Sequence) and not isinstance(source, str | bytes):
+        items = list(source)
+        if all(hasattr(e, "fields") and hasattr(e, "rewards") for e in items):
+            return _from_episodes(items, obs_key)
+    return _from_arrays(source, obs_key)
+
+
+def _bonus_of(bonus: BonusSpec) -> Callable[[int, int], float]:
+    if callable(bonus):
+        return bonus
+    if isinstance(bonus, Mapping):
+        table = dict(bonus)
+
+        def lookup(env_id: int, episode: int) -> float:
+            if (env_id, episode) not in table:
+                raise InvalidParameterError(f"`bonus` has no entry for (env_id, episode) = ({env_id}, {episode})")
+            return float(table[(env_id, episode)])
+
+        return lookup
+    if isinstance(bonus, bool) or not isinstance(bonus, int | float) or not np.isfinite(bonus) or bonus < 0:
+        raise InvalidParameterError(
+            f"`bonus` should be a finite number >= 0, a mapping or a function. Received {bonus!r}"
+        )
+    return lambda env_id, episode: float(bonus)
+
+
+def _ended_episodes(tags: NDArray[np.int64], truths: Mapping[tuple[int, int], EpisodeTruth]) -> set[tuple[int, int]]:
+    ended: set[tuple[int, int]] = set()
+    last_episode: dict[int, int] = {}
+    for env_id, episode, step in tags.tolist():
+        last_episode[env_id] = max(last_episode.get(env_id, -1), episode)
+        if step == truths[(env_id, episode)].length - 1:
+            ended.add((env_id, episode))
+    # A later episode of the same sub-env in storage means this one ended (its final step may be gone).
+    for key in truths:
+        if key[1] < last_episode[key[0]]:
+            ended.add(key)
+    return ended
+
+
+def _describe(truth: EpisodeTruth, step: int, ended: bool) -> str:
+    state = ("successful" if truth.success else "failed/truncated") if ended else "still running"
+    return f"(env {truth.env_id}, episode {truth.episode}, step {step} of a {state} episode of {truth.length} steps)"
+
+
+def assert_relabelled(
+    source: Any,
+    *,
+    env: Any,
+    horizon: int,
+    bonus: BonusSpec,
+    success_reward: float = 100.0,
+    mode: str = "add",
+    obs_key: str | None = None,
+    rtol: float = 1e-5,
+    atol: float = 1e-5,
+) -> Checked:
+    """Check that every stored transition carries the reward R² should have given it.
+
+    Note:
+        Each transition's observation is a :class:`~r2wrap.testing.envs.TaggedEnv` tag
+        ``[env_id, episode, step]``; ``env`` (the tagged env, a vector env of them, or a sequence)
+        tells each episode's truth: it succeeds at its scripted success step (and ends there, the R²
+        form), otherwise it is cut at ``max_episode_steps``. The expected reward is then written by
+        a plain loop (:func:`reference_rewards`): an ended successful episode has R on its final
+        step and the bonus on the ``horizon`` steps before it; failed, truncated and still-running
+        episodes (final step not stored yet and no later episode of the same sub-env stored) keep
+        the env's raw rewards. Only what is stored is checked, so steps overwritten in a wrapped
+        ring buffer are skipped, and a bonus written into a slot that now holds another episode's
+        transition is caught. ``source`` may be a :class:`~r2wrap.transitions.Transitions`, a
+        mapping with ``observations`` and ``rewards`` (and optionally ``steps_to_end``,
+        ``success``), a list of :class:`~r2wrap.episodes.Episode` (with an ``obs`` field), or an SB3
+        ``ReplayBuffer`` / ``DictReplayBuffer`` (the ``pos`` / ``full`` part that holds data);
+        ``steps_to_end`` and ``success`` are checked too where the source has them.
+
+    Example:
+        >>> from r2wrap import relabel_rewards
+        >>> from r2wrap.testing import TaggedEnv
+        >>> env = TaggedEnv(success_at=[3, None], max_episode_steps=4)
+        >>> obs = np.array([[0, 0, 0], [0, 0, 1], [0, 0, 2], [0, 1, 0], [0, 1, 1], [0, 1, 2], [0, 1, 3]])
+        >>> rewards = relabel_rewards([0, 0, 100, 0, 0, 0, 0], [True, False], 1, 10.0, lengths=[3, 4])
+        >>> assert_relabelled({"observations": obs, "rewards": rewards}, env=env, horizon=1, bonus=10.0)
+        Checked(transitions=7, episodes=2, ended=2, successful=1, running=0, bonus_transitions=1)
+        >>> assert_relabelled({"observations": obs, "rewards": np.zeros(7)}, env=env, horizon=1, bonus=10.0)
+        Traceback (most recent call last):
+        ...
+        r2wrap.testing.relabelled.RelabelAssertionError: 2 of 7 stored transitions have the wrong reward ...
+
+    Args:
+        source: the stored transitions (see the note).
+        env: the TaggedEnv(s) that produced them.
+        horizon: L.
+        bonus: the bonus each successful episode should carry: a number, a mapping
+            ``(env_id, episode) -> b`` or a function ``(env_id, episode) -> b`` (for an adaptive schedule).
+        success_reward: R, the env's reward on the success step.
+        mode: "add" (r + b) or "replace" (b).
+        obs_key: the key of the tag in dict observations (default "observation", else the first key).
+        rtol, atol: tolerances of the comparison (buffers store float32).
+
+    Returns:
+        :class:`Checked`, the counts of what was checked.
+
+    Raises:
+        RelabelAssertionError: a reward (or ``steps_to_end`` / ``success`` entry) differs from the truth;
+            the message lists the first mismatches with their place, tag and both values.
+        InvalidParameterError: a source that holds no tagged observations, an unknown ``env_id``.
+    """
+    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
+        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
+    if mode not in ("add", "replace"):
+        raise InvalidParameterError(f"`mode` should be one of ('add', 'replace'). Received {mode!r}")
+    envs = tagged_envs(env)
+    bonus_fn = _bonus_of(bonus)
+    rows = _rows(source, obs_key)
+    truths: dict[tuple[int, int], EpisodeTruth] = {}
+    for env_id, episode, step in rows.tags.tolist():
+        if env_id not in envs:
+            raise InvalidParameterError(f"a stored transition comes from env_id {env_id}, not among {sorted(envs)}")
+        truth = truths.setdefault((env_id, episode), episode_truth(envs[env_id], episode))
+        if step >= truth.length:
+            raise InvalidParameterError(f"a stored transition has step {step}, past the end of {truth}")
+    ended = _ended_episodes(rows.tags, truths)
+    expected_cache: dict[tuple[int, int], list[float]] = {}
+    problems: list[str] = []
+    wrong_rewards = n_bonus = 0
+    for i, (env_id, episode, step) in enumerate(rows.tags.tolist()):
+        key = (env_id, episode)
+        truth = truths[key]
+        is_ended = key in ended
+        if key not in expected_cache:
+            b = bonus_fn(env_id, episode) if (is_ended and truth.success) else 0.0
+            expected_cache[key] = reference_rewards(
+                EpisodeTruth(env_id, episode, truth.length, truth.success and is_ended),
+                horizon=int(horizon),
+                bonus=b,
+                success_reward=success_reward,
+                mode=mode,
+            )
+        expected = expected_cache[key][step]
+        to_end = truth.length - 1 - step
+        n_bonus += int(is_ended and truth.success and 1 <= to_end <= horizon)
+        if not np.isclose(rows.rewards[i], expected, rtol=rtol, atol=atol):
+            wrong_rewards += 1
+            got = rows.rewards[i]
+            problems.append(
+                f"{rows.where[i]} {_describe(truth, step, is_ended)}: reward {got:.6g}, expected {expected:.6g}"
+            )
+        problems += _metadata_problems(rows, i, truth, step, is_ended, int(horizon))
+    if problems:
+        shown = "\n  ".join(problems[:_SHOWN])
+        more = f"\n  ... and {len(problems) - _SHOWN} more" if len(problems) > _SHOWN else ""
+        raise RelabelAssertionError(
+            f"{wrong_rewards} of {len(rows.rewards)} stored transitions have the wrong reward "
+            f"({len(problems)} problems in all; L={horizon}, mode={mode!r}, R={success_reward}):\n  {shown}{more}"
+        )
+    return Checked(
+        transitions=len(rows.rewards),
+        episodes=len(truths),
+        ended=len(ended),
+        successful=sum(truths[k].success for k in ended),
+        running=len(truths) - len(ended),
+        bonus_transitions=n_bonus,
+    )
+
+
+def _metadata_problems(rows: _Rows, i: int, truth: EpisodeTruth, step: int, ended: bool, horizon: int) -> list[str]:
+    out = []
+    to_end = truth.length - 1 - step
+    if rows.steps_to_end is not None:
+        if rows.stored_steps_to_end_unknown is None:  # whole episodes: always the distance
+            want = to_end
+        else:  # an R² buffer: known on the final L+1 steps of an ended successful episode only
+            known = ended and truth.success and to_end <= horizon
+            want = to_end if known else rows.stored_steps_to_end_unknown
+        if int(rows.steps_to_end[i]) != want:
+            out.append(
+                f"{rows.where[i]} {_describe(truth, step, ended)}: steps_to_end {int(rows.steps_to_end[i])}, "
+                f"expected {want}"
+            )
+    if rows.success is not None and bool(rows.success[i]) != truth.success:
+        got = bool(rows.success[i])
+        out.append(f"{rows.where[i]} {_describe(truth, step, ended)}: success {got}, expected {truth.success}")
+    return out
