@@ -6,6 +6,7 @@ The core (this namespace) needs only numpy and gymnasium. Framework adapters liv
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from r2wrap.bound import check_bonus, max_bonus
@@ -51,3 +52,13 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> Any:
     from r2wrap.tasks import make_env as _make_env
 
     return _make_env(task, seed=seed, **options)
+
+
+_SUBMODULES = ("baselines", "datasets", "experts", "sb3", "tasks", "testing", "training")
+
+
+def __getattr__(name: str) -> Any:
+    """Load the optional sub-packages on first use: ``r2wrap.datasets.load(...)`` just works."""
+    if name in _SUBMODULES:
+        return importlib.import_module(f"r2wrap.{name}")
+    raise AttributeError(f"module 'r2wrap' has no attribute {name!r}")
