@@ -1,0 +1,295 @@
+"""Record a scripted expert into a Minari dataset, from whole numpy arrays (no jax needed).
+
+Minari's ``DataCollector`` (and ``EpisodeBuffer.add_step_data``) need jax to record step by step;
+``minari.create_dataset_from_buffers`` does not when each ``EpisodeBuffer`` is built from whole
+arrays, which is what happens here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from r2wrap._deps import require
+from r2wrap.datasets.digest import content_digest
+from r2wrap.datasets.ids import dataset_id
+from r2wrap.errors import InvalidParameterError
+from r2wrap.experts import Expert
+from r2wrap.tasks import episode_limit, make_env, resolve_task
+
+__all__ = ["CODE_PERMALINK", "INFO_KEYS", "RecordedEpisode", "build_dataset", "record_episode"]
+
+#: Where the code that built a dataset lives (stored in the metadata as ``code_permalink``).
+CODE_PERMALINK = "https://github.com/r2wrap/r2wrap/blob/v{version}/r2wrap/datasets/build.py"
+
+#: Per-step infos stored (row 0 belongs to the reset): ``success`` (bool, what R² reads) and
+#: ``env_reward`` (Meta-World's dense reward; NaN in row 0, which the reset does not measure).
+#: Meta-World's other metrics (near_object, grasp_reward, ...) are left out: each info field costs
+#: an HDF5 dataset per episode (~2.4 kB of index each, more than its data), and replaying an
+#: episode's stored seed and actions gives them back.
+INFO_KEYS: tuple[str, ...] = ("success", "env_reward")
+
+_REQUIREMENTS = ("r2wrap", "metaworld", "mujoco", "gymnasium", "minari", "numpy")
+
+
+@dataclass(frozen=True)
+class RecordedEpisode:
+    """One episode as arrays (T steps): observations (T+1, 39), actions (T, 4), infos rows T+1."""
+
+    seed: int
+    observations: NDArray[np.float32]
+    actions: NDArray[np.float32]
+    rewards: NDArray[np.float64]
+    terminations: NDArray[np.bool_]
+    truncations: NDArray[np.bool_]
+    infos: dict[str, NDArray[Any]]
+
+    @property
+    def success(self) -> bool:
+        """Whether the episode ended in success (its last step)."""
+        return bool(self.infos["success"][-1])
+
+    def __len__(self) -> int:
+        return len(self.rewards)
+
+
+def _info_row(info: dict[str, Any], reset: bool) -> dict[str, Any]:
+    row: dict[str, Any] = {"success": bool(info.get("is_success", False))}
+    for key in INFO_KEYS[1:]:
+        row[key] = np.nan if reset or key not in info else float(info[key])
+    return row
+
+
+def record_episode(env: Any, expert: Any, seed: int) -> RecordedEpisode:
+    """Run ``expert`` on ``env`` (an R²-form env) for one episode from ``reset(seed=seed)``."""
+    obs, info = env.reset(seed=seed)
+    observations, actions, rewards, terms, truncs = [obs], [], [], [], []
+    rows = [_info_row(info, reset=True)]
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = expert(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        observations.append(obs)
+        actions.append(action)
+        rewards.append(float(reward))
+        terms.append(bool(terminated))
+        truncs.append(bool(truncated))
+        rows.append(_info_row(info, reset=False))
+    infos = {key: np.array([row[key] for row in rows]) for key in INFO_KEYS}
+    return RecordedEpisode(
+        seed=int(seed),
+        observations=np.asarray(observations, dtype=np.float32),
+        actions=np.asarray(actions, dtype=np.float32),
+        rewards=np.asarray(rewards, dtype=np.float64),
+        terminations=np.asarray(terms, dtype=bool),
+        truncations=np.asarray(truncs, dtype=bool),
+        infos=infos,
+    )
+
+
+def _episode_seeds(seed: int, attempt: int) -> tuple[int, int]:
+    # Each attempt gets its own env seed and noise seed, so any episode can be replayed on its own.
+    env_seed, noise_seed = np.random.SeedSequence([seed, attempt]).generate_state(2)
+    return int(env_seed), int(noise_seed)
+
+
+@contextlib.contextmanager
+def _minari_root(root: Path) -> Iterator[None]:
+    # create_dataset_from_buffers writes under MINARI_DATASETS_PATH; point it at `root` meanwhile.
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["MINARI_DATASETS_PATH"]
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def _requirements() -> list[str]:
+    out = []
+    for name in _REQUIREMENTS:
+        with contextlib.suppress(importlib_metadata.PackageNotFoundError):
+            out.append(f"{name}=={importlib_metadata.version(name)}")
+    return out
+
+
+def _default_root() -> Path:
+    env = os.environ.get("MINARI_DATASETS_PATH")
+    return Path(env) if env else Path.home() / ".minari" / "datasets"
+
+
+def _validate(episodes: object, seed: object, max_attempts: object) -> None:
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise InvalidParameterError(f"`episodes` should be an integer >= 1. Received {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InvalidParameterError(f"`seed` should be an integer >= 0. Received {seed!r}")
+    if max_attempts is not None and (not isinstance(max_attempts, int) or max_attempts < episodes):  # type: ignore[operator]
+        raise InvalidParameterError(f"`max_attempts` should be an integer >= episodes. Received {max_attempts!r}")
+
+
+def build_dataset(
+    task: str,
+    episodes: int = 100,
+    seed: int = 0,
+    noise: float = 0.0,
+    *,
+    out: str | os.PathLike[str] | None = None,
+    keep_failed: bool = False,
+    max_attempts: int | None = None,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Any:
+    """Record ``episodes`` episodes of the scripted expert into a Minari dataset.
+
+    Note:
+        The env is :func:`r2wrap.tasks.make_env` (sparse R = 100, ends on success, the task's
+        episode limit), recorded in the dataset so ``recover_environment()`` rebuilds it. Attempt
+        ``i`` resets with a seed drawn from ``SeedSequence([seed, i])`` (stored per episode) and its
+        own noise seed, so the same arguments give the same arrays. Failed attempts are dropped
+        unless ``keep_failed``; the metadata stores ``expert_success_rate`` (successes / attempts)
+        and ``success_reward``.
+
+    Example:
+        >>> import tempfile
+        >>> ds = build_dataset("metaworld/reach-v3", episodes=2, out=tempfile.mkdtemp(), progress=False)
+        >>> ds.total_episodes, ds.storage.metadata["expert_success_rate"]
+        (2, 1.0)
+
+    Args:
+        task: a task name (``"metaworld/reach-v3"``).
+        episodes: how many episodes the dataset holds.
+        seed: the seed of the whole build.
+        noise: standard deviation of Gaussian action noise (also in the id: ``expert-noise0p1-v0``).
+        out: the datasets root to write under (default: ``MINARI_DATASETS_PATH`` or ``~/.minari/datasets``).
+        keep_failed: keep failed episodes too (then ``episodes`` counts attempts).
+        max_attempts: give up after this many attempts (default ``10 * episodes``).
+        overwrite: replace an existing dataset of the same id under ``out``.
+        progress: show a tqdm progress bar on stderr.
+
+    Returns:
+        The new ``minari.MinariDataset``.
+
+    Raises:
+        InvalidParameterError: a bad argument, an existing dataset without ``overwrite``, or an
+            expert that does not reach ``episodes`` successes within ``max_attempts``.
+    """
+    minari = require("minari")
+    tqdm = require("tqdm")
+    name = resolve_task(task)
+    _validate(episodes, seed, max_attempts)
+    ds_id = dataset_id(name, noise)
+    root = Path(out) if out is not None else _default_root()
+    target = root / ds_id
+    if target.exists():
+        if not overwrite:
+            raise InvalidParameterError(f"{target} already exists; pass overwrite=True (--force) to rebuild it")
+        shutil.rmtree(target)
+    limit = max_attempts if max_attempts is not None else 10 * episodes
+    env = make_env(name)
+    expert = Expert(name, noise=noise)
+    kept: list[RecordedEpisode] = []
+    attempts = successes = 0
+    bar = tqdm.tqdm(total=episodes, desc=f"{ds_id}", unit="ep", disable=not progress)
+    while len(kept) < episodes and attempts < limit:
+        env_seed, noise_seed = _episode_seeds(seed, attempts)
+        expert.rng = np.random.default_rng(noise_seed)
+        episode = record_episode(env, expert, env_seed)
+        attempts += 1
+        successes += episode.success
+        if episode.success or keep_failed:
+            kept.append(episode)
+            bar.update(1)
+        bar.set_postfix(success_rate=f"{successes / attempts:.2f}")
+    bar.close()
+    if len(kept) < episodes:
+        raise InvalidParameterError(
+            f"the {name} expert (noise {noise}) succeeded {successes} times in {attempts} attempts, fewer "
+            f"than `episodes`={episodes}; lower the noise, raise `max_attempts` or pass keep_failed=True"
+        )
+    return _write(
+        minari,
+        ds_id,
+        root,
+        env,
+        kept,
+        seed=seed,
+        noise=noise,
+        attempts=attempts,
+        successes=successes,
+        keep_failed=keep_failed,
+    )
+
+
+def _write(minari: Any, ds_id: str, root: Path, env: Any, kept: list[RecordedEpisode], **facts: Any) -> Any:
+    from r2wrap import __version__
+
+    buffers = [
+        minari.data_collector.EpisodeBuffer(
+            id=i,
+            seed=ep.seed,
+            observations=ep.observations,
+            actions=ep.actions,
+            rewards=ep.rewards,
+            terminations=ep.terminations,
+            truncations=ep.truncations,
+            infos=ep.infos,
+        )
+        for i, ep in enumerate(kept)
+    ]
+    task = env.unwrapped.task
+    success_rate = facts["successes"] / facts["attempts"]
+    noise_txt = f" with Gaussian action noise (std {facts['noise']})" if facts["noise"] else ""
+    description = (
+        f"Meta-World 3.1.1 {task.removeprefix('metaworld/')} in R² form (sparse reward "
+        f"{env.success_reward:g} on success, the episode ends on success, {env.spec.max_episode_steps}-step limit, "
+        f"goal resampled every episode), recorded from Meta-World's scripted policy{noise_txt}, actions "
+        f"clipped to [-1, 1]. {len(kept)} episodes from seed {facts['seed']}; "
+        f"{'all attempts kept' if facts['keep_failed'] else 'only successful episodes kept'}; the expert "
+        f"succeeded in {facts['successes']} of {facts['attempts']} attempts. Built by r2wrap.datasets.build_dataset."
+    )
+    with _minari_root(root), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*author_email.*")
+        dataset = minari.create_dataset_from_buffers(
+            dataset_id=ds_id,
+            buffer=buffers,
+            env=env,
+            eval_env=env.spec,
+            algorithm_name=f"metaworld.policies.{type(env_expert_policy(task)).__name__}",
+            author="r2wrap",
+            code_permalink=CODE_PERMALINK.format(version=__version__),
+            description=description,
+            requirements=_requirements(),
+        )
+        dataset.storage.update_metadata(
+            {
+                "task": task,
+                "success_reward": float(env.success_reward),
+                "expert_success_rate": round(success_rate, 6),
+                "expert_attempts": int(facts["attempts"]),
+                "expert_successes": int(facts["successes"]),
+                "episode_limit": int(episode_limit(task)),
+                "seed": int(facts["seed"]),
+                "noise": float(facts["noise"]),
+                "only_successful": not facts["keep_failed"],
+                "info_keys": list(INFO_KEYS),
+                "content_sha256": content_digest(kept),
+            }
+        )
+    return dataset
+
+
+def env_expert_policy(task: str) -> Any:
+    """Meta-World's scripted policy object for ``task`` (for its class name)."""
+    return Expert(task).policy

@@ -1,0 +1,133 @@
+"""``to_transitions``: a Minari dataset (or its episodes) as flat, R²-labelled numpy arrays."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from r2wrap.bound import check_bonus, max_bonus, validate_horizon, validate_success_reward
+from r2wrap.errors import InvalidParameterError
+from r2wrap.relabel import Mode, relabel_rewards, steps_to_end, validate_mode
+from r2wrap.transitions import Transitions
+
+__all__ = ["episode_success", "to_transitions"]
+
+DEFAULT_SUCCESS_REWARD = 100.0
+
+
+def episode_success(episode: Any) -> bool:
+    """Whether an episode ended in success: ``infos["success"]`` of its last step, else a termination.
+
+    The termination fallback is right for R²-form envs only (they terminate on success, and a time
+    limit truncates instead).
+    """
+    infos = getattr(episode, "infos", None) or {}
+    for key in ("success", "is_success"):
+        if key in infos and len(infos[key]):
+            return bool(np.asarray(infos[key])[-1])
+    return bool(np.asarray(episode.terminations)[-1]) and not bool(np.asarray(episode.truncations)[-1])
+
+
+def _episodes(source: Any) -> tuple[list[Any], float | None]:
+    if hasattr(source, "iterate_episodes"):
+        from r2wrap.datasets.load import iter_episodes
+
+        meta = getattr(getattr(source, "storage", None), "metadata", {}) or {}
+        reward = meta.get("success_reward")
+        return list(iter_episodes(source)), (float(reward) if reward is not None else None)
+    if isinstance(source, Iterable) and not isinstance(source, str | bytes):
+        return list(source), None
+    raise InvalidParameterError(
+        f"`dataset_or_episodes` should be a minari.MinariDataset or an iterable of episodes. Received {source!r}"
+    )
+
+
+def _stack(episodes: list[Any]) -> dict[str, NDArray[Any]]:
+    # One concatenate per field; a per-episode loop only gathers the arrays.
+    parts: dict[str, list[NDArray[Any]]] = {k: [] for k in ("obs", "next", "act", "rew", "term", "trunc")}
+    for i, ep in enumerate(episodes):
+        obs = np.asarray(ep.observations)
+        n = len(np.asarray(ep.rewards))
+        if n == 0 or len(obs) != n + 1:
+            raise InvalidParameterError(
+                f"episode {i} should have T >= 1 rewards and T+1 observations. Received {n} and {len(obs)}"
+            )
+        parts["obs"].append(obs[:-1])
+        parts["next"].append(obs[1:])
+        parts["act"].append(np.asarray(ep.actions))
+        parts["rew"].append(np.asarray(ep.rewards, dtype=np.float64))
+        parts["term"].append(np.asarray(ep.terminations, dtype=bool))
+        parts["trunc"].append(np.asarray(ep.truncations, dtype=bool))
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def to_transitions(
+    dataset_or_episodes: Any,
+    *,
+    horizon: int = 5,
+    bonus: float | None = None,
+    gamma: float | None = None,
+    success_reward: float | None = None,
+    mode: Mode = "add",
+) -> Transitions:
+    """Flatten whole episodes into :class:`~r2wrap.transitions.Transitions` with R² rewards.
+
+    Note:
+        In each successful episode the L (``horizon``) non-final transitions before the success get
+        the bonus b (:func:`r2wrap.relabel_rewards`); failed or truncated episodes keep their rewards.
+        ``bonus=None`` takes the largest b eq. (1) allows for R, L and ``gamma``
+        (:func:`r2wrap.max_bonus`); ``bonus=0`` keeps the raw rewards (SAC-Demo). R is
+        ``success_reward``, else the dataset's metadata ``success_reward``, else 100. Every
+        transition gets ``is_demo=True``.
+
+    Example:
+        >>> from r2wrap.datasets import load
+        >>> t = to_transitions(load("r2wrap/metaworld-reach-v3/expert-v0"), horizon=5, gamma=0.95)
+        >>> t.rewards[t.steps_to_end <= 5][:6].round(1)
+        array([ 17.1,  17.1,  17.1,  17.1,  17.1, 100. ])
+        >>> bool(t.is_demo.all()), len(t.lengths)
+        (True, 100)
+
+    Args:
+        dataset_or_episodes: a ``minari.MinariDataset`` or an iterable of episodes with
+            ``observations`` (T+1), ``actions``, ``rewards``, ``terminations``, ``truncations``
+            (T each) and optionally ``infos["success"]`` (Minari's ``EpisodeData``).
+        horizon: L ≥ 1.
+        bonus: b (None: the eq. (1) bound; 0: no relabelling).
+        gamma: the learner's discount, for the bound (None: undiscounted).
+        success_reward: R (None: from the dataset, else 100).
+        mode: "add" (r + b) or "replace" (b).
+
+    Raises:
+        InvalidParameterError: bad L, b, γ, R, mode or episodes.
+        BonusAboveBoundError: b above the bound of eq. (1).
+        CorruptDatasetError: the dataset file cannot be read.
+    """
+    n = validate_horizon(horizon)
+    m = validate_mode(mode)
+    episodes, dataset_reward = _episodes(dataset_or_episodes)
+    if not episodes:
+        raise InvalidParameterError("`dataset_or_episodes` holds no episodes")
+    reward = validate_success_reward(
+        success_reward if success_reward is not None else (dataset_reward or DEFAULT_SUCCESS_REWARD)
+    )
+    b = max_bonus(reward, n, gamma) if bonus is None else check_bonus(bonus, reward, n, gamma)
+    arrays = _stack(episodes)
+    lengths = np.array([len(np.asarray(ep.rewards)) for ep in episodes], dtype=np.int64)
+    success = np.array([episode_success(ep) for ep in episodes], dtype=bool)
+    rewards = arrays["rew"] if b == 0 else relabel_rewards(arrays["rew"], success, n, b, mode=m, lengths=lengths)
+    total = int(lengths.sum())
+    return Transitions(
+        observations=arrays["obs"],
+        actions=arrays["act"],
+        rewards=rewards,
+        next_observations=arrays["next"],
+        terminations=arrays["term"],
+        truncations=arrays["trunc"],
+        steps_to_end=steps_to_end(lengths),
+        success=np.repeat(success, lengths),
+        is_demo=np.ones(total, dtype=bool),
+    )

@@ -1,0 +1,66 @@
+"""Dataset ids: ``r2wrap/metaworld-<task>/expert[-noise<σ>]-v0``."""
+
+from __future__ import annotations
+
+import math
+import re
+
+from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks.names import metaworld_name
+
+__all__ = ["SHIPPED", "dataset_id", "parse_dataset_id"]
+
+#: The datasets committed in the repository's ``datasets/`` folder (100 episodes each, seed 0).
+SHIPPED: tuple[str, ...] = (
+    "r2wrap/metaworld-reach-v3/expert-v0",
+    "r2wrap/metaworld-button-press-v3/expert-v0",
+    "r2wrap/metaworld-drawer-close-v3/expert-v0",
+    "r2wrap/metaworld-sweep-into-v3/expert-v0",
+)
+
+_ID_RE = re.compile(r"r2wrap/metaworld-(?P<task>[a-z0-9-]+-v3)/expert(?:-noise(?P<noise>[0-9p]+))?-v(?P<version>\d+)")
+
+
+def _noise_tag(noise: float) -> str:
+    # Minari ids allow no "." (its DATASET_NAME_RE is [-_\w]+), so 0.1 is written 0p1.
+    return f"{noise:g}".replace(".", "p")
+
+
+def dataset_id(task: str, noise: float = 0.0, version: int = 0) -> str:
+    """The Minari id of the expert dataset of ``task`` with action noise ``noise``.
+
+    Example:
+        >>> dataset_id("metaworld/reach-v3")
+        'r2wrap/metaworld-reach-v3/expert-v0'
+        >>> dataset_id("reach-v3", noise=0.1)
+        'r2wrap/metaworld-reach-v3/expert-noise0p1-v0'
+
+    Raises:
+        InvalidParameterError: an unknown task or a negative noise.
+    """
+    name = metaworld_name(task)
+    if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
+        raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
+    tag = f"-noise{_noise_tag(float(noise))}" if noise > 0 else ""
+    return f"r2wrap/metaworld-{name}/expert{tag}-v{int(version)}"
+
+
+def parse_dataset_id(dataset_id: str) -> tuple[str, float]:
+    """The task and noise of an r2wrap dataset id.
+
+    Example:
+        >>> parse_dataset_id("r2wrap/metaworld-reach-v3/expert-noise0p1-v0")
+        ('metaworld/reach-v3', 0.1)
+
+    Raises:
+        InvalidParameterError: not an r2wrap dataset id.
+    """
+    match = _ID_RE.fullmatch(str(dataset_id))
+    if match is None:
+        raise InvalidParameterError(
+            f"{dataset_id!r} is not an r2wrap dataset id (r2wrap/metaworld-<task>/expert[-noise<σ>]-v0); "
+            f"shipped: {', '.join(SHIPPED)}"
+        )
+    task = f"metaworld/{metaworld_name(match['task'])}"
+    noise = float(match["noise"].replace("p", ".")) if match["noise"] else 0.0
+    return task, noise

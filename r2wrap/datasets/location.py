@@ -1,0 +1,63 @@
+"""Where datasets are found: ``MINARI_DATASETS_PATH``, the repository's ``datasets/``, Minari's default.
+
+An installed r2wrap finds the shipped datasets in the ``datasets/`` folder beside its package
+(``<repo>/datasets`` for a clone installed with ``pip install -e .``). A wheel does not carry them:
+set ``MINARI_DATASETS_PATH`` to a clone's ``datasets/`` folder, or ``R2WRAP_DATASETS_PATH``, or
+rebuild them with ``r2wrap datasets build`` (byte-for-byte the same files).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["REPO_DATASETS", "dataset_dir", "list_dataset_ids", "search_roots"]
+
+#: The repository's ``datasets/`` folder, found relative to this file (``r2wrap/datasets/location.py``).
+REPO_DATASETS = Path(__file__).resolve().parents[2] / "datasets"
+
+
+def search_roots() -> list[Path]:
+    """The folders searched for a dataset, in order (only those that exist).
+
+    1. ``MINARI_DATASETS_PATH`` when set (where ``r2wrap datasets build`` writes by default),
+    2. ``R2WRAP_DATASETS_PATH`` when set,
+    3. the repository's ``datasets/`` (the shipped ones),
+    4. Minari's default ``~/.minari/datasets`` when ``MINARI_DATASETS_PATH`` is not set.
+    """
+    roots: list[Path] = []
+    minari_path = os.environ.get("MINARI_DATASETS_PATH")
+    if minari_path:
+        roots.append(Path(minari_path))
+    if os.environ.get("R2WRAP_DATASETS_PATH"):
+        roots.append(Path(os.environ["R2WRAP_DATASETS_PATH"]))
+    roots.append(REPO_DATASETS)
+    if not minari_path:
+        roots.append(Path.home() / ".minari" / "datasets")
+    unique: list[Path] = []
+    for root in roots:
+        if root.is_dir() and root.resolve() not in [r.resolve() for r in unique]:
+            unique.append(root)
+    return unique
+
+
+def dataset_dir(dataset_id: str) -> Path | None:
+    """The folder of ``dataset_id`` (holding ``data/``) in the first root that has it, else None."""
+    for root in search_roots():
+        path = root / dataset_id
+        if (path / "data" / "metadata.json").is_file():
+            return path
+    return None
+
+
+def list_dataset_ids() -> dict[str, Path]:
+    """Every r2wrap dataset found, id -> folder (the first root wins for an id found twice)."""
+    found: dict[str, Path] = {}
+    for root in search_roots():
+        base = root / "r2wrap"
+        if not base.is_dir():
+            continue
+        for meta in sorted(base.glob("*/*/data/metadata.json")):
+            folder = meta.parent.parent
+            found.setdefault(folder.relative_to(root).as_posix(), folder)
+    return dict(sorted(found.items()))

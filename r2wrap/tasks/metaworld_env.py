@@ -1,0 +1,142 @@
+"""One Meta-World v3 task as a plain Gymnasium env, with the traps of Meta-World 3.1.1 removed.
+
+What differs from ``gym.make("Meta-World/MT1", env_name=...)`` and why:
+
+- **Seeding.** Meta-World draws a task's goal (and object positions) from the global ``np.random``
+  or, once seeded through ``make(..., seed=)``, from its own generator; ``reset(seed=)`` is ignored.
+  Here the draw uses the env's ``np_random``, so ``reset(seed=s)`` and :meth:`MetaWorldTask.seed`
+  both give the same goal sequence and observations for the same ``s``.
+- **Goals are resampled on every reset** (that is the task). ``num_goals=N`` instead draws N goals
+  once from the seed and picks one of them at each reset, as MT1 does with its 50 — without writing
+  ``metaworld._N_GOALS``, which MT1's ``num_goals=`` option overwrites for every later env.
+- **Observation space.** The Sawyer env caches its observation space while the goal is still hidden,
+  so ``env.observation_space`` says the goal dims are [0, 0] although they hold the goal. The space
+  here is recomputed with the goal visible; observations are float32 (MuJoCo's float64 precision is
+  below a micrometre, far below what a learner uses) and lie inside it.
+- **Time limit.** The Sawyer env raises ``ValueError`` once stepped past ``max_path_length`` (500).
+  Here the Gymnasium ``TimeLimit`` of the registration (see :data:`~r2wrap.tasks.EPISODE_LIMITS`)
+  owns truncation, and the Sawyer counter is set out of reach.
+- **Actions** are clipped to [-1, 1] (the Sawyer env clips the arm's but not the gripper's).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from r2wrap._deps import require
+from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks.names import metaworld_name
+
+__all__ = ["MetaWorldTask"]
+
+Obs = NDArray[np.float32]
+
+
+class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
+    """A Meta-World v3 task, goal observable, seeded through Gymnasium's API.
+
+    Note:
+        This is the task with Meta-World's own dense reward and no time limit; build it through
+        ``gym.make("r2wrap/MetaWorld-reach-v3")`` (adds the time limit) or
+        :func:`r2wrap.tasks.make_env` (adds the time limit and the R² form).
+
+    Example:
+        >>> env = MetaWorldTask("metaworld/reach-v3")
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.dtype, obs.shape, env.observation_space.contains(obs)
+        (dtype('float32'), (39,), True)
+        >>> bool((MetaWorldTask("reach-v3").reset(seed=0)[0] == obs).all())
+        True
+
+    Args:
+        task: a name of :data:`r2wrap.tasks.TASKS` (``"metaworld/reach-v3"`` or ``"reach-v3"``).
+        num_goals: None (a fresh goal every reset) or N ≥ 1 goals drawn once from the seed.
+        render_mode, camera_name, camera_id, width, height: passed to the Sawyer env.
+
+    Raises:
+        InvalidParameterError: an unknown task, or ``num_goals`` not None nor an integer ≥ 1.
+        DependencyNotInstalled: Meta-World is not installed.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 80}  # noqa: RUF012 (as gym.Env)
+
+    def __init__(
+        self,
+        task: str,
+        num_goals: int | None = None,
+        render_mode: str | None = None,
+        camera_name: str | None = None,
+        camera_id: int | None = None,
+        width: int = 480,
+        height: int = 480,
+    ) -> None:
+        name = metaworld_name(task)
+        if num_goals is not None and (isinstance(num_goals, bool) or not isinstance(num_goals, int) or num_goals < 1):
+            raise InvalidParameterError(f"`num_goals` should be None or an integer >= 1. Received {num_goals!r}")
+        env_dict = require("metaworld.env_dict")
+        sawyer = env_dict.ALL_V3_ENVIRONMENTS[name](
+            render_mode=render_mode, camera_name=camera_name, camera_id=camera_id, width=width, height=height
+        )
+        sawyer._partially_observable = False
+        sawyer.__dict__.pop("sawyer_observation_space", None)  # cached while the goal was hidden
+        sawyer._set_task_called = True
+        sawyer._freeze_rand_vec = False
+        sawyer.seeded_rand_vec = True  # draw from sawyer.np_random, which we point at ours
+        sawyer.max_path_length = sys.maxsize  # the TimeLimit truncates; the Sawyer env would raise at 500
+        self.sawyer = sawyer
+        self.task = f"metaworld/{name}"
+        self.num_goals = num_goals
+        self.render_mode = render_mode
+        space = sawyer.sawyer_observation_space
+        self.observation_space = gym.spaces.Box(
+            space.low.astype(np.float32), space.high.astype(np.float32), dtype=np.float32
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self._goals: list[NDArray[np.float64]] | None = None
+
+    def seed(self, seed: int | None = None) -> None:
+        """Seed the goal stream without resetting: the next ``reset()`` acts as ``reset(seed=seed)``."""
+        self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
+        self._goals = None
+
+    def _draw_goals(self) -> list[NDArray[np.float64]]:
+        # MT1's recipe: let the Sawyer env sample (it rejects invalid layouts itself), keep the vectors.
+        goals = []
+        for _ in range(int(self.num_goals or 0)):
+            self.sawyer._freeze_rand_vec = False
+            self.sawyer.reset()
+            goals.append(np.array(self.sawyer._last_rand_vec))
+        return goals
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
+        """Start an episode with a new goal (drawn from ``np_random``, reseeded when ``seed`` is given)."""
+        if seed is not None:
+            self._goals = None
+        super().reset(seed=seed)
+        self.sawyer.np_random = self.np_random
+        if self.num_goals is not None:
+            if self._goals is None:
+                self._goals = self._draw_goals()
+            self.sawyer._last_rand_vec = self._goals[int(self.np_random.integers(len(self._goals)))]
+            self.sawyer._freeze_rand_vec = True
+        obs, info = self.sawyer.reset()
+        return obs.astype(np.float32), dict(info)
+
+    def step(self, action: NDArray[np.float32]) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the Sawyer env with the action clipped to [-1, 1]; it never terminates or truncates itself."""
+        act = np.clip(np.asarray(action, dtype=np.float64).reshape(4), -1.0, 1.0)
+        obs, reward, terminated, truncated, info = self.sawyer.step(act)
+        return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), dict(info)
+
+    def render(self) -> Any:
+        """Render with the Sawyer env's renderer (``render_mode`` set at construction)."""
+        return self.sawyer.render()
+
+    def close(self) -> None:
+        """Close the Sawyer env (and its renderer)."""
+        self.sawyer.close()
