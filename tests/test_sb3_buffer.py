@@ -17,13 +17,13 @@ from tests.test_sb3_callback import MAX_STEPS, PATTERNS, small, tagged_vec_env
 def check_r2_buffer(model, horizon: int) -> None:
     buf: R2ReplayBuffer = model.replay_buffer
     bonus = buf.schedule.value
-    envs = model.get_env().envs
+    episodes_now = model.get_env().get_attr("episode")
     n_rows = buf.buffer_size if buf.full else buf.pos
     for row in range(n_rows):
         for e in range(buf.n_envs):
             env_id, episode, t = (int(x) for x in buf.observations[row, e, :3])
             success_step = PATTERNS[env_id][episode % len(PATTERNS[env_id])]
-            finished = episode < envs[e].unwrapped.episode
+            finished = episode < episodes_now[e]
             want = expected_reward((env_id, episode, t), success_step, finished, horizon, bonus)
             assert buf.rewards[row, e] == pytest.approx(want), (row, e, episode, t)
             assert buf.raw_rewards[row, e] == (100.0 if success_step == t + 1 else 0.0)
@@ -132,3 +132,43 @@ def test_episode_step_overwritten_before_the_end_is_skipped() -> None:
     )
     model.learn(MAX_STEPS * 3)
     check_r2_buffer(model, 5)
+
+
+def test_dict_buffer() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+
+    import r2wrap
+    from r2wrap.sb3 import R2DictReplayBuffer
+    from r2wrap.testing.envs import TaggedEnv
+    from tests.test_sb3_callback import DictObs
+
+    env = make_vec_env(
+        lambda: DictObs(r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=4, max_episode_steps=6))), n_envs=2
+    )
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=R2DictReplayBuffer,
+        replay_buffer_kwargs={"horizon": 2, "bonus": 3.0, "schedule_kwargs": {"adaptive": False}},
+        **small(),
+    )
+    model.learn(20)
+    buf = model.replay_buffer
+    episodes_now = env.get_attr("episode")
+    for row in range(buf.pos):
+        for e in range(2):
+            episode, t = (int(x) for x in buf.observations["tag"][row, e, 1:3])
+            want = expected_reward((e, episode, t), 4, episode < episodes_now[e], 2, 3.0)
+            assert buf.rewards[row, e] == want
+
+
+def test_non_finite_reward_is_refused_and_nothing_stored() -> None:
+    import gymnasium as gym
+
+    from r2wrap import InvalidParameterError
+
+    buf = R2ReplayBuffer(10, gym.spaces.Box(-1, 1, (2,)), gym.spaces.Box(-1, 1, (1,)), bonus=1.0)
+    z, a = np.zeros((1, 2)), np.zeros((1, 1))
+    with pytest.raises(InvalidParameterError, match=r"`reward` should be finite. Received \[nan\]"):
+        buf.add(z, z, a, np.array([np.nan]), np.array([False]), [{}])
+    assert buf.pos == 0 and buf.rows_written == 0

@@ -28,14 +28,16 @@ def small() -> dict:
     return {"learning_starts": 10_000, "policy_kwargs": {"net_arch": [8]}, "seed": 0}
 
 
-def tagged_vec_env(n_envs: int = 2, **wrapper_kwargs):
+def tagged_vec_env(n_envs: int = 2, subproc: bool = False, **wrapper_kwargs):
     def make(i: int):
         return lambda: r2wrap.RewardRelabelWrapper(
             TaggedEnv(success_at=PATTERNS[i], max_episode_steps=MAX_STEPS, env_id=i), **wrapper_kwargs
         )
 
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+    if subproc:
+        return SubprocVecEnv([make(i) for i in range(n_envs)], start_method="fork")
     return DummyVecEnv([make(i) for i in range(n_envs)])
 
 
@@ -43,7 +45,7 @@ def check_buffer(model, horizon: int, bonus: float) -> int:
     """Every stored transition's reward against the truth of its episode; returns how many checked."""
     buf: ReplayBuffer = model.replay_buffer
     n_rows = buf.buffer_size if buf.full else buf.pos
-    envs = model.get_env().envs
+    episodes_now = model.get_env().get_attr("episode")  # each sub-env's running episode
     checked = 0
     for row in range(n_rows):
         for e in range(buf.n_envs):
@@ -51,7 +53,7 @@ def check_buffer(model, horizon: int, bonus: float) -> int:
             assert env_id == e
             pattern = PATTERNS[env_id]
             success_step = pattern[episode % len(pattern)]
-            finished = episode < envs[e].unwrapped.episode
+            finished = episode < episodes_now[e]
             want = expected_reward((env_id, episode, t), success_step, finished, horizon, bonus)
             assert buf.rewards[row, e] == pytest.approx(want), (row, e, episode, t)
             checked += 1
@@ -66,6 +68,16 @@ def test_end_to_end_n_envs_2(algo) -> None:
     model.learn(60, callback=cb)
     assert check_buffer(model, 2, 7.0) == 60
     assert cb.relabelled_episodes > 5
+
+
+def test_subproc_vec_env() -> None:
+    env = tagged_vec_env(2, subproc=True)
+    try:
+        model = SAC("MlpPolicy", env, gamma=0.95, buffer_size=1000, **small())
+        model.learn(40, callback=R2Callback(horizon=3, bonus=2.0, adaptive=False, decay=False))
+        assert check_buffer(model, 3, 2.0) == 40  # 40 timesteps = 20 rows of 2 envs
+    finally:
+        env.close()
 
 
 @pytest.mark.parametrize("buffer_size", [3, 5, 7, 11])

@@ -137,3 +137,16 @@ def test_inside_gymnasium_vector_env() -> None:
 def test_bad_inputs(kwargs: dict, match: str) -> None:
     with pytest.raises(InvalidParameterError, match=match):
         RewardRelabelWrapper(TaggedEnv(), **kwargs)
+
+
+class NaNRewardEnv(TaggedEnv):
+    def step(self, action):
+        obs, _, term, trunc, info = super().step(action)
+        return obs, float("nan"), term, trunc, info
+
+
+def test_non_finite_env_reward_is_an_error_with_keep_env_reward() -> None:
+    env = RewardRelabelWrapper(NaNRewardEnv(), keep_env_reward=True, bonus=1.0)
+    env.reset(seed=0)
+    with pytest.raises(InvalidParameterError, match="non-finite reward nan at step 0"):
+        env.step(env.action_space.sample())

@@ -9,6 +9,7 @@ from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer
 
 from r2wrap.bound import validate_horizon
 from r2wrap.episodes import make_schedule
+from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.sb3._success import info_success
 from r2wrap.schedule import BonusSchedule
@@ -95,6 +96,10 @@ class R2BufferMixin:
     def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: list[dict[str, Any]]) -> None:
         """SB3's ``add``, plus the R² bookkeeping; relabels each episode that ends here in success."""
         row, count = self.pos, self.rows_written
+        if not np.isfinite(reward).all():
+            raise InvalidParameterError(
+                f"`reward` should be finite. Received {np.asarray(reward).tolist()}; the transition was not stored"
+            )
         done = np.asarray(done, dtype=bool).reshape(self.n_envs)
         successes = [info_success(infos[e], int(e)) for e in np.flatnonzero(done)]
         super().add(obs, next_obs, action, reward, done, infos)  # type: ignore[misc]
