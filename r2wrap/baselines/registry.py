@@ -143,31 +143,27 @@ def _validate_hyper(method: str, hyper: dict[str, Any] | None) -> dict[str, Any]
         if key in h and (isinstance(h[key], bool) or not isinstance(h[key], int) or h[key] < 1):
             raise InvalidParameterError(f"`{key}` should be an integer >= 1. Received {h[key]!r}")
     if h.get("bc_updates") is not None and (not isinstance(h["bc_updates"], int) or h["bc_updates"] < 1):
-        raise InvalidParameterError(
-            f"`bc_updates` should be None or an integer >= 1. Received {h['bc_updates']!r}"
-        )
+        raise InvalidParameterError(f"`bc_updates` should be None or an integer >= 1. Received {h['bc_updates']!r}")
     return h
 
 
-def _check_demos(method: str, env: Any, demos: Transitions | None) -> Transitions | None:
+def _check_demos(method: str, env: Any, demos: Any) -> Transitions | None:
     if demos is None:
         if method in NEEDS_DEMOS:
             raise InvalidParameterError(f"method {method!r} needs demonstrations. Received demos=None")
         return None
     if not isinstance(demos, Transitions):
-        raise InvalidParameterError(
-            "`demos` should be an r2wrap.transitions.Transitions (r2wrap.datasets.to_transitions(...)). "
-            f"Received {type(demos).__name__}"
-        )
+        # A Minari dataset or episodes: raw rewards (bonus 0), the learner labels them itself.
+        from r2wrap.sb3.demos import as_transitions
+
+        demos = as_transitions(demos)
     obs_shape, act_shape = env.observation_space.shape, env.action_space.shape
     if tuple(demos.observations.shape[1:]) != tuple(obs_shape):
         raise SpaceMismatchError(
             f"demonstration observations have shape {demos.observations.shape[1:]}, the env's {obs_shape}"
         )
     if tuple(demos.actions.shape[1:]) != tuple(act_shape):
-        raise SpaceMismatchError(
-            f"demonstration actions have shape {demos.actions.shape[1:]}, the env's {act_shape}"
-        )
+        raise SpaceMismatchError(f"demonstration actions have shape {demos.actions.shape[1:]}, the env's {act_shape}")
     if method == "sac":
         warnings.warn("method 'sac' learns without demonstrations; `demos` is ignored", stacklevel=3)
         return None
@@ -190,7 +186,7 @@ def build(
     method: str,
     env: Any,
     *,
-    demos: Transitions | None,
+    demos: Transitions | Any | None,
     seed: int | None,
     hyper: dict[str, Any] | None = None,
     tensorboard_log: str | None = None,
@@ -207,9 +203,9 @@ def build(
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
-        >>> model, callbacks = build("sac", TaggedEnv(), demos=None, seed=0, hyper={"net_arch": [8]})
-        >>> type(model).__name__, model.gamma, model.batch_size
-        ('SAC', 0.95, 64)
+        >>> model, callbacks = build("fd", TaggedEnv(), demos=None, seed=0, hyper={"net_arch": [8]})
+        >>> type(model).__name__, model.lambda_n, model.replay_buffer.n_steps, model.gamma
+        ('SACfD', 1.0, 5, 0.95)
         >>> build("bc", TaggedEnv(), demos=None, seed=0, hyper={"lambda_bc": -1.0})
         Traceback (most recent call last):
         ...
@@ -218,7 +214,8 @@ def build(
     Args:
         method: one of :data:`METHODS`.
         env: a gymnasium env or an SB3 VecEnv (any number of envs).
-        demos: the demonstrations, or None.
+        demos: the demonstrations (``Transitions``, or a Minari dataset / episodes, read with
+            bonus 0), or None.
         seed: the seed of SB3 (networks, sampling) — the env is seeded by its maker.
         hyper: overrides of :func:`defaults` (SB3 SAC kwargs plus the method's weights).
         tensorboard_log: SB3's tensorboard folder.

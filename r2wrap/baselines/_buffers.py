@@ -1,0 +1,182 @@
+"""Replay buffers of the comparison learners: 1-step and n-step views of one batch, stored returns.
+
+Both are mixins that sit before an SB3 buffer class (``NStepReplayBuffer`` or the lead's
+:class:`r2wrap.sb3.R2NStepReplayBuffer`) and keep that class's own sampling code.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+
+from r2wrap.baselines._sac import as_batch
+from r2wrap.sb3 import R2NStepReplayBuffer, R2ReplayBuffer
+from r2wrap.transitions import Transitions
+
+__all__ = [
+    "NStepPairReplayBuffer",
+    "R2NStepPairReturnReplayBuffer",
+    "R2ReturnReplayBuffer",
+    "ReturnReplayBuffer",
+    "ReturnsMixin",
+    "TwoHorizonMixin",
+    "discounted_returns",
+    "peek_env_indices",
+]
+
+
+def peek_env_indices(n_envs: int, size: int) -> np.ndarray:
+    """The env column SB3's next ``_get_samples`` call will draw, without drawing it.
+
+    Note:
+        SB3's ``ReplayBuffer._get_samples`` and ``NStepReplayBuffer._get_samples`` both start with
+        ``np.random.randint(0, n_envs, size=len(batch_inds))`` on numpy's global generator; reading
+        the same draw and restoring the generator's state gives those indices. The tests check it
+        against SB3 on tagged observations, so an SB3 change that breaks it fails loudly.
+    """
+    state = np.random.get_state()
+    idx = np.random.randint(0, n_envs, size=size)
+    np.random.set_state(state)
+    return idx
+
+
+def discounted_returns(rewards: np.ndarray, lengths: np.ndarray, gamma: float) -> np.ndarray:
+    """Return-to-go ``G_t = Σ_k γᵏ r_{t+k}`` inside each episode (episodes laid end to end).
+
+    Example:
+        >>> discounted_returns(np.array([0.0, 0.0, 100.0, 1.0, 2.0]), np.array([3, 2]), 0.5)
+        array([ 25.,  50., 100.,   2.,   2.])
+    """
+    out = np.empty(len(rewards), dtype=np.float64)
+    end = 0
+    for length in lengths:
+        start, end = end, end + int(length)
+        g = 0.0
+        for t in range(end - 1, start - 1, -1):
+            g = float(rewards[t]) + gamma * g
+            out[t] = g
+    return out
+
+
+class TwoHorizonMixin:
+    """Samples the 1-step and the n-step view of the same transitions (same rows, same env columns).
+
+    Note:
+        The n-step view is SB3's ``NStepReplayBuffer._get_samples`` (the parent class's, so R²
+        bonuses enter its sums); the 1-step view is the same call with ``n_steps`` set to 1 for
+        the call, which is SB3's 1-step sample (reward r, next observation s', discount γ). The env
+        columns agree because numpy's generator is restored between the two calls.
+    """
+
+    n_steps: int
+
+    def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> Any:  # a Batch
+        state = np.random.get_state()
+        nstep = super()._get_samples(batch_inds, env)  # type: ignore[misc]
+        np.random.set_state(state)
+        n, self.n_steps = self.n_steps, 1
+        try:
+            one = super()._get_samples(batch_inds, env)  # type: ignore[misc]
+        finally:
+            self.n_steps = n
+        return as_batch(one)._replace(nstep=ReplayBufferSamples(*nstep[:6]))
+
+
+class ReturnsMixin:
+    """Keeps per transition the discounted return-to-go of its episode, written when the episode ends.
+
+    Note:
+        ``returns_base`` holds ``Σ_k γᵏ r_{t+k}`` over the episode's stored rewards without any R²
+        bonus and ``returns_bonus`` holds ``Σ_k γᵏ [t+k is a bonus step]``; a sample's return is
+        ``returns_base + b·returns_bonus`` with the bonus ``b`` the buffer writes now, so the R²
+        decay reaches stored returns too. Both are NaN while the episode runs (and for a transition
+        whose episode the ring buffer cut); time-limit truncated episodes get the return of the
+        steps they have (no bootstrap). Demonstrations written by ``add_demonstrations`` get their
+        returns from :meth:`after_demonstrations`. ``gamma`` is the learner's.
+    """
+
+    buffer_size: int
+    n_envs: int
+    pos: int
+    rewards: np.ndarray
+    dones: np.ndarray
+
+    def __init__(self, *args: Any, gamma: float = 0.99, **kwargs: Any) -> None:
+        if isinstance(self, NStepReplayBuffer) or isinstance(self, R2ReplayBuffer):
+            kwargs["gamma"] = gamma
+        super().__init__(*args, **kwargs)
+        self.return_gamma = float(gamma)
+        shape = (self.buffer_size, self.n_envs)
+        self.returns_base = np.full(shape, np.nan, dtype=np.float64)
+        self.returns_bonus = np.zeros(shape, dtype=np.float64)
+        self._writes = 0  # rows ever written; write k is row k % buffer_size
+        self._ret_start = np.zeros(self.n_envs, dtype=np.int64)
+
+    def _bonus_now(self) -> float:
+        return float(getattr(self, "_written_value", 0.0)) if hasattr(self, "bonus_mask") else 0.0
+
+    def _bonus_rows(self, rows: np.ndarray, env: int | slice) -> np.ndarray:
+        if hasattr(self, "bonus_mask"):
+            return np.asarray(self.bonus_mask[rows, env], dtype=np.float64)
+        return np.zeros(np.shape(self.rewards[rows, env]), dtype=np.float64)
+
+    def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: list[dict[str, Any]]) -> None:
+        row, count = self.pos, self._writes
+        super().add(obs, next_obs, action, reward, done, infos)  # type: ignore[misc]
+        self.returns_base[row], self.returns_bonus[row] = np.nan, 0.0
+        self._writes += 1
+        for e in np.flatnonzero(np.asarray(done, dtype=bool).reshape(self.n_envs)):
+            first = max(int(self._ret_start[e]), count + 1 - self.buffer_size)
+            rows = np.arange(first, count + 1) % self.buffer_size
+            bonus = self._bonus_rows(rows, int(e))
+            base = self.rewards[rows, e].astype(np.float64) - self._bonus_now() * bonus
+            lengths = np.array([len(rows)])
+            self.returns_base[rows, e] = discounted_returns(base, lengths, self.return_gamma)
+            self.returns_bonus[rows, e] = discounted_returns(bonus, lengths, self.return_gamma)
+            self._ret_start[e] = count + 1
+
+    def after_demonstrations(self, demos: Transitions) -> None:
+        """Fill the returns of the demo rows ``add_demonstrations`` just wrote (its column layout)."""
+        from r2wrap.sb3.demos import _layout
+
+        n = len(demos)
+        idx = _layout(n, self.n_envs)
+        rows = (self.pos - idx.shape[0] + np.arange(idx.shape[0])) % self.buffer_size
+        bonus = np.zeros(n)
+        rewards = np.zeros(n)
+        cols = np.arange(self.n_envs)
+        bonus[idx] = self._bonus_rows(rows[:, None], cols[None, :])  # type: ignore[arg-type]
+        rewards[idx] = self.rewards[rows][:, cols]
+        base = rewards - self._bonus_now() * bonus
+        lengths = demos.lengths
+        self.returns_base[rows] = discounted_returns(base, lengths, self.return_gamma)[idx]
+        self.returns_bonus[rows] = discounted_returns(bonus, lengths, self.return_gamma)[idx]
+        self._writes += idx.shape[0]
+        self._ret_start[:] = self._writes  # as the R² buffer: a running episode restarts after demos
+
+    def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> Any:  # a Batch
+        env_inds = peek_env_indices(self.n_envs, len(batch_inds))
+        batch = as_batch(super()._get_samples(batch_inds, env))  # type: ignore[misc]
+        g = self.returns_base[batch_inds, env_inds] + self._bonus_now() * self.returns_bonus[batch_inds, env_inds]
+        returns = th.as_tensor(g.reshape(-1, 1), dtype=th.float32, device=batch.rewards.device)
+        return batch._replace(returns=returns)
+
+
+class NStepPairReplayBuffer(TwoHorizonMixin, NStepReplayBuffer):
+    """SB3's ``NStepReplayBuffer`` returning both views: 1-step fields and ``.nstep`` (SAC-fD)."""
+
+
+class ReturnReplayBuffer(ReturnsMixin, ReplayBuffer):
+    """SB3's ``ReplayBuffer`` with each episode's discounted return-to-go (SAC-SAIL)."""
+
+
+class R2ReturnReplayBuffer(ReturnsMixin, R2ReplayBuffer):
+    """The R² buffer with each episode's discounted return-to-go (bonus included)."""
+
+
+class R2NStepPairReturnReplayBuffer(ReturnsMixin, TwoHorizonMixin, R2NStepReplayBuffer):
+    """The R² n-step buffer with both views and the returns (STIR²)."""

@@ -1,0 +1,227 @@
+"""SB3's SAC update, stated once with hooks that the comparison learners override.
+
+SB3's ``SAC.train`` is one monolithic loop, so the learners cannot change its critic target or its
+actor loss by overriding a method. :class:`HookedSAC` restates that loop (SB3 2.9.2, same order of
+operations: entropy coefficient, critic, actor, Polyak update) with four hooks; with none
+overridden it is SB3's SAC update, which ``tests/test_baselines_core.py`` checks step by step.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.utils import polyak_update
+from torch.nn import functional as F
+
+from r2wrap.transitions import Transitions
+
+__all__ = ["Batch", "HookedSAC", "soft_td_target"]
+
+
+class Batch(NamedTuple):
+    """One update's minibatch; the first six fields are SB3's ``ReplayBufferSamples``.
+
+    Attributes:
+        observations, actions, next_observations, dones, rewards: as SB3's (the 1-step data).
+        discounts: (B, 1) bootstrap discount, or None for ``gamma``.
+        nstep: the n-step view of the same transitions (SB3's n-step samples), or None.
+        returns: (B, 1) discounted return-to-go of the stored episode, NaN while unknown, or None.
+        is_demo: (B, 1) bool, the rows drawn from a separate demonstration buffer, or None.
+    """
+
+    observations: th.Tensor
+    actions: th.Tensor
+    next_observations: th.Tensor
+    dones: th.Tensor
+    rewards: th.Tensor
+    discounts: th.Tensor | None = None
+    nstep: ReplayBufferSamples | None = None
+    returns: th.Tensor | None = None
+    is_demo: th.Tensor | None = None
+
+
+def as_batch(samples: Any) -> Batch:
+    """A :class:`Batch` from SB3 samples (or a Batch), keeping the fields both have."""
+    if isinstance(samples, Batch):
+        return samples
+    obs, actions, next_obs, dones, rewards = samples[:5]
+    return Batch(obs, actions, next_obs, dones, rewards, getattr(samples, "discounts", None))
+
+
+def _cat(a: Any, b: Any) -> Any:
+    if a is None or b is None:
+        if a is not None or b is not None:
+            raise TypeError("cannot concatenate a batch field that only one of the batches has")
+        return None
+    if isinstance(a, tuple):  # a nested ReplayBufferSamples
+        return type(a)(*(_cat(x, y) for x, y in zip(a, b, strict=True)))
+    return th.cat([a, b], dim=0)
+
+
+def cat_batches(online: Batch, demo: Batch) -> Batch:
+    """Online rows first, then demo rows; ``is_demo`` marks the latter."""
+    fields = [_cat(x, y) for x, y in zip(online[:-1], demo[:-1], strict=True)]
+    device = online.rewards.device
+    is_demo = th.cat(
+        [th.zeros(len(online.rewards), 1, dtype=th.bool), th.ones(len(demo.rewards), 1, dtype=th.bool)]
+    ).to(device)
+    return Batch._make([*fields, is_demo])
+
+
+def soft_td_target(
+    rewards: th.Tensor,
+    dones: th.Tensor,
+    discounts: th.Tensor | float,
+    next_q: th.Tensor,
+    next_log_prob: th.Tensor,
+    ent_coef: th.Tensor | float,
+) -> th.Tensor:
+    """SAC's target ``r + (1 − d)·γᵏ·(min Q̄(s', a') − α log π(a'|s'))`` (k = 1, or n for n-step).
+
+    Example:
+        >>> t = th.tensor
+        >>> soft_td_target(t([[1.0], [0.0]]), t([[0.0], [1.0]]), 0.5, t([[10.0], [10.0]]), t([[-1.0], [-1.0]]), 2.0)
+        tensor([[7.],
+                [0.]])
+    """
+    return rewards + (1 - dones) * discounts * (next_q - ent_coef * next_log_prob)
+
+
+class HookedSAC(SAC):
+    """SB3's SAC with its update split into hooks, and demonstrations written to its buffer.
+
+    Note:
+        The hooks, each a no-op or SB3's own computation here:
+
+        - ``_sample(batch_size) -> Batch``: the minibatch (SAC-BC mixes in demo rows).
+        - ``_critic_target(batch, ent_coef) -> (B, 1)``: the 1-step soft TD target (SAC-SAIL adds its
+          advantage term).
+        - ``_extra_critic_losses(batch, current_q, ent_coef) -> dict``: added to the critic loss
+          (SAC-fD's n-step TD loss).
+        - ``_extra_actor_losses(batch) -> dict``: added to the actor loss (SAC-BC's BC loss).
+
+        The extra terms are logged under ``train/<name>``, as are values passed to ``_log``.
+        ``demo_relabel`` says whether :meth:`add_demonstrations` writes R² labels.
+    """
+
+    demo_relabel: ClassVar[bool] = False
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        self._logs: dict[str, list[float]] = defaultdict(list)
+
+    # -- demonstrations ----------------------------------------------------------------------------
+    def add_demonstrations(self, demos: Transitions, **kwargs: Any) -> int:
+        """Write ``demos`` into the replay buffer (R² labels as ``demo_relabel`` says); return how many."""
+        return self._write_demos(self.replay_buffer, demos, **kwargs)  # type: ignore[arg-type]
+
+    def _write_demos(self, buffer: ReplayBuffer, demos: Transitions, **kwargs: Any) -> int:
+        from r2wrap.sb3 import add_demonstrations
+
+        kwargs.setdefault("relabel", self.demo_relabel)
+        kwargs.setdefault("gamma", self.gamma)
+        n = add_demonstrations(buffer, demos, **kwargs)
+        after = getattr(buffer, "after_demonstrations", None)
+        if after is not None:
+            after(demos)
+        return n
+
+    # -- hooks -------------------------------------------------------------------------------------
+    def _sample(self, batch_size: int) -> Batch:
+        return as_batch(self.replay_buffer.sample(batch_size, env=self._vec_normalize_env))  # type: ignore[union-attr]
+
+    def _soft_value(self, observations: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
+        """``min_j Q̄_j(s, ã) − α log π(ã|s)`` with one ``ã ~ π(·|s)``: SAC's soft value of ``s``."""
+        actions, log_prob = self.actor.action_log_prob(observations)
+        q = th.cat(self.critic_target(observations, actions), dim=1)
+        return th.min(q, dim=1, keepdim=True)[0] - ent_coef * log_prob.reshape(-1, 1)
+
+    def _critic_target(self, batch: Batch, ent_coef: th.Tensor) -> th.Tensor:
+        discounts = batch.discounts if batch.discounts is not None else self.gamma
+        return batch.rewards + (1 - batch.dones) * discounts * self._soft_value(batch.next_observations, ent_coef)
+
+    def _extra_critic_losses(
+        self, batch: Batch, current_q: tuple[th.Tensor, ...], ent_coef: th.Tensor
+    ) -> dict[str, th.Tensor]:
+        return {}
+
+    def _extra_actor_losses(self, batch: Batch) -> dict[str, th.Tensor]:
+        return {}
+
+    def _log(self, key: str, value: float) -> None:
+        """Log ``value`` under ``train/<key>`` (the mean over this ``train`` call)."""
+        self._logs[key].append(float(value))
+
+    # -- SB3's update, with the hooks ------------------------------------------------------------
+    def _ent_coef_step(self, log_prob: th.Tensor) -> th.Tensor:
+        if self.ent_coef_optimizer is None or self.log_ent_coef is None:
+            return self.ent_coef_tensor
+        # Detached so the other losses leave it alone (rail-berkeley/softlearning#60), as SB3.
+        ent_coef = th.exp(self.log_ent_coef.detach())
+        loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()  # type: ignore[operator]
+        self._log("ent_coef_loss", loss.item())
+        self.ent_coef_optimizer.zero_grad()
+        loss.backward()
+        self.ent_coef_optimizer.step()
+        return ent_coef
+
+    def _critic_step(self, batch: Batch, ent_coef: th.Tensor) -> None:
+        with th.no_grad():
+            target = self._critic_target(batch, ent_coef)
+        current_q = self.critic(batch.observations, batch.actions)
+        loss = 0.5 * sum(F.mse_loss(q, target) for q in current_q)
+        self._log("critic_td1_loss", loss.item())  # type: ignore[union-attr]
+        for name, extra in self._extra_critic_losses(batch, current_q, ent_coef).items():
+            self._log(name, extra.item())
+            loss = loss + extra
+        self._log("critic_loss", loss.item())  # type: ignore[union-attr]
+        self.critic.optimizer.zero_grad()
+        loss.backward()  # type: ignore[union-attr]
+        self.critic.optimizer.step()
+
+    def _actor_step(self, batch: Batch, actions_pi: th.Tensor, log_prob: th.Tensor, ent_coef: th.Tensor) -> None:
+        q_pi = th.cat(self.critic(batch.observations, actions_pi), dim=1)
+        loss = (ent_coef * log_prob - th.min(q_pi, dim=1, keepdim=True)[0]).mean()
+        self._log("actor_sac_loss", loss.item())
+        for name, extra in self._extra_actor_losses(batch).items():
+            self._log(name, extra.item())
+            loss = loss + extra
+        self._log("actor_loss", loss.item())
+        self.actor.optimizer.zero_grad()
+        loss.backward()
+        self.actor.optimizer.step()
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        """SB3 2.9.2's ``SAC.train``, with the hooks."""
+        self.policy.set_training_mode(True)
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers += [self.ent_coef_optimizer]
+        self._update_learning_rate(optimizers)
+        self._logs = defaultdict(list)
+        for gradient_step in range(gradient_steps):
+            batch = self._sample(batch_size)
+            if self.use_sde:
+                self.actor.reset_noise()
+            actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
+            log_prob = log_prob.reshape(-1, 1)
+            ent_coef = self._ent_coef_step(log_prob)
+            self._log("ent_coef", ent_coef.item())
+            self._critic_step(batch, ent_coef)
+            self._actor_step(batch, actions_pi, log_prob, ent_coef)
+            if gradient_step % self.target_update_interval == 0:
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)  # SB3 GH#996
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        for key, values in self._logs.items():
+            self.logger.record(f"train/{key}", np.mean(values))
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_logs"]

@@ -1,0 +1,140 @@
+"""SAC-BC: SAC with a separate demonstration buffer and a behaviour-cloning term in the actor loss."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+
+from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches
+from r2wrap.errors import InvalidParameterError, R2Error
+from r2wrap.transitions import Transitions
+
+__all__ = ["SACBC", "bc_loss"]
+
+
+def bc_loss(pi_actions: th.Tensor, demo_actions: th.Tensor, keep: th.Tensor | None = None) -> th.Tensor:
+    """``Σ_i keep_i · ‖π(s_i) − a_i‖²``, summed (not averaged) over the demo batch and action dims.
+
+    Example:
+        >>> pi, a = th.tensor([[0.5, 0.0], [1.0, 1.0]]), th.tensor([[0.0, 0.0], [0.0, 0.0]])
+        >>> bc_loss(pi, a), bc_loss(pi, a, keep=th.tensor([False, True]))
+        (tensor(2.2500), tensor(2.))
+    """
+    per_sample = ((pi_actions - demo_actions) ** 2).sum(dim=1)
+    if keep is not None:
+        per_sample = per_sample * keep.reshape(-1).to(per_sample.dtype)
+    return per_sample.sum()
+
+
+class SACBC(HookedSAC):
+    """SAC with demonstrations, after Nair et al. 2018 ("Overcoming exploration ... with demonstrations").
+
+    Note:
+        The demonstrations live in their own buffer (never overwritten). Every update draws
+        ``batch_size`` online rows and ``demo_batch_size`` demo rows; the critic and SAC's actor
+        loss see all of them, and the actor loss adds
+        ``lambda_bc · Σ_{demo rows} q_i · ‖π(s_i) − a_i‖²`` — **summed over the demo batch** (not
+        averaged: with λ = 2 and 64 demo rows, as the authors, the BC term weighs 128× a mean), with
+        ``π(s)`` the actor's deterministic (mean, squashed) action. With ``q_filter`` on,
+        ``q_i = [min_j Q_j(s_i, a_i) > min_j Q_j(s_i, π(s_i))]`` (Nair's Q-filter), else 1. The
+        Q-filter is **off by default**: measured here (METHOD-NOTES.md) only 5–25 % of demo rows
+        passed it and learning failed, while the unfiltered term made SAC learn reach and
+        button-press in 10k steps. Logs ``train/bc_loss`` (unweighted), ``train/bc_term`` and, with
+        the Q-filter, ``train/q_filter_pass`` (fraction kept). Call :meth:`add_demonstrations`
+        before ``learn`` and again after ``load`` (the demo buffer is not saved).
+
+    Example:
+        >>> from r2wrap.testing.envs import TaggedEnv
+        >>> from r2wrap.baselines._toy import toy_demos
+        >>> model = SACBC("MlpPolicy", TaggedEnv(), learning_starts=10, demo_batch_size=4,
+        ...               policy_kwargs=dict(net_arch=[8]), seed=0)
+        >>> model.add_demonstrations(toy_demos(2, 3)), model.demo_buffer.size()
+        (6, 6)
+        >>> _ = model.learn(20)
+
+    Args:
+        policy, env: as SB3's SAC.
+        lambda_bc: λ_BC ≥ 0 (authors: 2).
+        q_filter: keep only demo rows where the critic prefers the demo action.
+        demo_batch_size: demo rows per update (64 as the prototype; ``batch_size`` are online rows).
+        **kwargs: SB3 SAC's.
+    """
+
+    demo_relabel: ClassVar[bool] = False
+    demo_buffer: ReplayBuffer | None
+
+    def __init__(
+        self,
+        policy: Any,
+        env: Any,
+        lambda_bc: float = 2.0,
+        q_filter: bool = False,
+        demo_batch_size: int = 64,
+        **kwargs: Any,
+    ) -> None:
+        if lambda_bc < 0:
+            raise InvalidParameterError(f"`lambda_bc` should be >= 0. Received {lambda_bc!r}")
+        if isinstance(demo_batch_size, bool) or not isinstance(demo_batch_size, int) or demo_batch_size < 1:
+            raise InvalidParameterError(f"`demo_batch_size` should be an integer >= 1. Received {demo_batch_size!r}")
+        self.lambda_bc, self.q_filter, self.demo_batch_size = float(lambda_bc), bool(q_filter), demo_batch_size
+        super().__init__(policy, env, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        self.demo_buffer = None
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "demo_buffer"]
+
+    def add_demonstrations(self, demos: Transitions, **kwargs: Any) -> int:
+        """Write ``demos`` into a demo buffer of the replay buffer's class, sized to hold them all."""
+        from r2wrap.sb3 import R2BufferMixin
+
+        assert self.replay_buffer is not None
+        rb_kwargs = dict(self.replay_buffer_kwargs)
+        if isinstance(self.replay_buffer, R2BufferMixin):  # one schedule: ζ counts the online episodes
+            for key in ("bonus", "schedule_kwargs"):
+                rb_kwargs.pop(key, None)
+            rb_kwargs["schedule"] = self.replay_buffer.schedule
+        rows = -(-len(demos) // self.n_envs)
+        self.demo_buffer = type(self.replay_buffer)(
+            rows * self.n_envs,
+            self.observation_space,
+            self.action_space,
+            device=self.device,
+            n_envs=self.n_envs,
+            **rb_kwargs,
+        )
+        return self._write_demos(self.demo_buffer, demos, **kwargs)
+
+    def _sample_demos(self) -> Batch:
+        buf = self.demo_buffer
+        if buf is None:
+            raise R2Error(f"{type(self).__name__} has no demonstrations: call model.add_demonstrations(demos)")
+        schedule = getattr(buf, "schedule", None)
+        if schedule is not None and buf._written_value != schedule.value:  # type: ignore[attr-defined]
+            buf.refresh_bonus()  # type: ignore[attr-defined]  # the shared schedule moved on
+        return as_batch(buf.sample(self.demo_batch_size, env=self._vec_normalize_env))
+
+    def _sample(self, batch_size: int) -> Batch:
+        return cat_batches(super()._sample(batch_size), self._sample_demos())
+
+    def _extra_actor_losses(self, batch: Batch) -> dict[str, th.Tensor]:
+        out = super()._extra_actor_losses(batch)
+        if self.lambda_bc == 0 or batch.is_demo is None:
+            return out
+        rows = batch.is_demo.reshape(-1)
+        obs, demo_actions = batch.observations[rows], batch.actions[rows]
+        pi = self.actor(obs, deterministic=True)
+        keep = None
+        if self.q_filter:
+            with th.no_grad():
+                q_demo = th.min(th.cat(self.critic(obs, demo_actions), dim=1), dim=1)[0]
+                q_pi = th.min(th.cat(self.critic(obs, pi), dim=1), dim=1)[0]
+                keep = q_demo > q_pi
+            self._log("q_filter_pass", keep.float().mean().item())
+        loss = bc_loss(pi, demo_actions, keep)
+        self._log("bc_loss", loss.item())
+        return {**out, "bc_term": self.lambda_bc * loss}
