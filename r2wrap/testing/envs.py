@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -186,7 +186,7 @@ def make_tagged_vec_env(
 def tagged_envs(env: Any) -> dict[int, TaggedEnv]:
     """The :class:`TaggedEnv` instances inside ``env``, by ``env_id``.
 
-    ``env`` may be a (wrapped) TaggedEnv, a sequence of them, a gymnasium vector env or an SB3
+    ``env`` may be a (wrapped) TaggedEnv, a sequence or mapping of them, a gymnasium vector env or an SB3
     ``VecEnv`` (``VecEnvWrapper`` layers such as ``VecNormalize`` are looked through).
 
     Example:
@@ -202,6 +202,8 @@ def tagged_envs(env: Any) -> dict[int, TaggedEnv]:
         items = list(env.envs)
     elif isinstance(env, gym.Env):
         items = [env]
+    elif isinstance(env, Mapping):  # what this function returns
+        items = list(env.values())
     elif isinstance(env, Sequence):
         items = list(env)
     else:

@@ -99,13 +99,15 @@ def episode_timeline(env: Any, n_steps: int) -> list[tuple[int, EpisodeTruth]]:
 
 
 def reference_bonuses(
-    env: Any, n_steps: int, *, bonus: float, window: int = 100, adaptive: bool = True
+    env: Any, n_steps: int, *, bonus: float, window: int = 100, adaptive: bool = True, shared: bool = True
 ) -> tuple[dict[tuple[int, int], float], float]:
     """The bonus each episode gets when it ends, frozen then, and the schedule's value after ``n_steps``.
 
     ``value = bonus · (1 − ζ)`` (or ``bonus`` when not adaptive), ζ the success fraction of the
     last ``window`` ended episodes (0 before any). Episodes ending in the same step all get the value
-    from before any of them is counted. The decay is not modelled: use it with ``decay=False``.
+    from before any of them is counted (``shared=True``: a batch step, SB3's callback), or each the
+    value after the ones of lower sub-env index (``shared=False``: one ``push`` per sub-env). The
+    decay is not modelled: use it with ``decay=False``.
 
     Example:
         >>> bonuses, now = reference_bonuses(TaggedEnv([1, None], max_episode_steps=2), 4, bonus=10.0, window=2)
@@ -125,6 +127,11 @@ def reference_bonuses(
         ending = [truth for t, truth in timeline if t == step]
         now = value()
         for truth in ending:
+            if not shared:
+                now = value()
             per_episode[(truth.env_id, truth.episode)] = now if truth.success else 0.0
-        outcomes += [truth.success for truth in ending]
+            if not shared:
+                outcomes.append(truth.success)
+        if shared:
+            outcomes += [truth.success for truth in ending]
     return per_episode, value()

@@ -1,0 +1,132 @@
+"""Hypothesis fuzzing of the SB3 adapters (``R2Callback``, ``R2ReplayBuffer``) against the slow reference.
+
+Random success patterns per sub-env, episode limits, L, b, n_envs, modes, ζ windows and buffer
+sizes (rows per sub-env, down to 1: smaller than an episode, so the ring wraps mid-episode).
+No gradient step is taken (``learning_starts`` beyond the run): only the bookkeeping runs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3 import SAC
+
+from r2wrap.sb3 import R2Callback, R2DictReplayBuffer, R2ReplayBuffer
+from r2wrap.testing import assert_relabelled, make_tagged_vec_env, reference_bonuses
+
+FUZZ = settings(
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    max_examples=40,
+    phases=[Phase.explicit, Phase.generate, Phase.shrink],
+)
+GAMMA = 0.99
+
+success_steps = st.one_of(st.none(), st.integers(1, 9))
+patterns = st.lists(success_steps, min_size=1, max_size=4)
+
+
+def discounted_bound(horizon: int, gamma: float, success_reward: float = 100.0) -> float:
+    """Eq. (1) written out: b · Σ_{i<L} γ^i ≤ R · γ^L."""
+    total = 0.0
+    for i in range(horizon):
+        total += gamma**i
+    return success_reward * gamma**horizon / total
+
+
+def sac(venv: Any, rows: int, dict_obs: bool, **kwargs: Any) -> SAC:
+    return SAC(
+        "MultiInputPolicy" if dict_obs else "MlpPolicy",
+        venv,
+        gamma=GAMMA,
+        learning_starts=10**6,
+        buffer_size=rows * venv.num_envs,
+        policy_kwargs={"net_arch": [4]},
+        seed=0,
+        **kwargs,
+    )
+
+
+cases = {
+    "env_patterns": st.lists(patterns, min_size=1, max_size=3),
+    "limit": st.integers(1, 8),
+    "n_steps": st.integers(1, 30),
+    "horizon": st.integers(1, 6),
+    "frac": st.floats(0.0, 1.0),
+    "mode": st.sampled_from(["add", "replace"]),
+    "adaptive": st.booleans(),
+    "window": st.integers(1, 5),
+    "rows": st.integers(1, 40),
+    "dict_obs": st.booleans(),
+}
+
+
+@FUZZ
+@given(**cases)
+def test_r2_callback_against_reference(
+    env_patterns: list[list[int | None]],
+    limit: int,
+    n_steps: int,
+    horizon: int,
+    frac: float,
+    mode: Any,
+    adaptive: bool,
+    window: int,
+    rows: int,
+    dict_obs: bool,
+) -> None:
+    key = "observation" if dict_obs else None
+    venv = make_tagged_vec_env(len(env_patterns), patterns=env_patterns, max_episode_steps=limit, observation_key=key)
+    bonus = frac * discounted_bound(horizon, GAMMA)
+    model = sac(venv, rows, dict_obs)
+    callback = R2Callback(horizon=horizon, bonus=bonus, mode=mode, adaptive=adaptive, decay=False, window=window)
+    model.learn(n_steps * venv.num_envs, callback=callback)
+    # The callback freezes the bonus when the episode ends; same-step episodes share it.
+    expected, _ = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive)
+    assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=expected, mode=mode)
+
+
+@FUZZ
+@given(**cases)
+def test_r2_replay_buffer_against_reference(
+    env_patterns: list[list[int | None]],
+    limit: int,
+    n_steps: int,
+    horizon: int,
+    frac: float,
+    mode: Any,
+    adaptive: bool,
+    window: int,
+    rows: int,
+    dict_obs: bool,
+) -> None:
+    key = "observation" if dict_obs else None
+    venv = make_tagged_vec_env(len(env_patterns), patterns=env_patterns, max_episode_steps=limit, observation_key=key)
+    bonus = frac * 100.0 / horizon  # no gamma given to the buffer: the undiscounted bound
+    # Adaptive with several sub-envs hits a known bug (test_r2_replay_buffer_same_step_bonus_is_stale).
+    adaptive = adaptive and venv.num_envs == 1
+    model = sac(
+        venv,
+        rows,
+        dict_obs,
+        replay_buffer_class=R2DictReplayBuffer if dict_obs else R2ReplayBuffer,
+        replay_buffer_kwargs={
+            "horizon": horizon,
+            "bonus": bonus,
+            "mode": mode,
+            "schedule_kwargs": {"adaptive": adaptive, "decay": False, "window": window},
+        },
+    )
+    model.learn(n_steps * venv.num_envs)
+    # The buffer applies the schedule's current value to every stored bonus transition.
+    _, now = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive)
+    assert model.replay_buffer.schedule.value == pytest.approx(now)
+    assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=now, mode=mode)
