@@ -192,10 +192,8 @@ def build_dataset(
     ds_id = dataset_id(name, noise)
     root = Path(out) if out is not None else _default_root()
     target = root / ds_id
-    if target.exists():
-        if not overwrite:
-            raise InvalidParameterError(f"{target} already exists; pass overwrite=True (--force) to rebuild it")
-        shutil.rmtree(target)
+    if target.exists() and not overwrite:
+        raise InvalidParameterError(f"{target} already exists; pass overwrite=True (--force) to rebuild it")
     limit = max_attempts if max_attempts is not None else 10 * episodes
     env = make_env(name)
     expert = Expert(name, noise=noise)
@@ -218,6 +216,8 @@ def build_dataset(
             f"the {name} expert (noise {noise}) succeeded {successes} times in {attempts} attempts, fewer "
             f"than `episodes`={episodes}; lower the noise, raise `max_attempts` or pass keep_failed=True"
         )
+    if target.exists():  # only now, so a failed rebuild leaves the old dataset in place
+        shutil.rmtree(target)
     return _write(
         minari,
         ds_id,
