@@ -256,12 +256,17 @@ def assert_relabelled(
     Raises:
         RelabelAssertionError: a reward (or ``steps_to_end`` / ``success`` entry) differs from the truth;
             the message lists the first mismatches with their place, tag and both values.
-        InvalidParameterError: a source that holds no tagged observations, an unknown ``env_id``.
+        InvalidParameterError: L < 1, b < 0, R ≤ 0, an unknown mode, a source that holds no tagged
+            observations, an unknown ``env_id``.
     """
     if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
         raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
     if mode not in ("add", "replace"):
         raise InvalidParameterError(f"`mode` should be one of ('add', 'replace'). Received {mode!r}")
+    if isinstance(success_reward, bool) or not isinstance(success_reward, int | float) or not success_reward > 0:
+        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
+    if not np.isfinite(success_reward):
+        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
     envs = tagged_envs(env)
     bonus_fn = _bonus_of(bonus)
     rows = _rows(source, obs_key)
