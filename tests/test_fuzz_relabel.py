@@ -11,19 +11,19 @@ from collections import deque
 from typing import Any
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from r2wrap import EpisodeRelabeler, RewardRelabelWrapper, relabel_rewards
 from r2wrap.testing import TaggedEnv, assert_relabelled, episode_truth, reference_bonuses
 
 FUZZ = settings(
-    deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow], max_examples=200
+    deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow], max_examples=300
 )
 
-success_steps = st.one_of(st.none(), st.integers(1, 9))
+success_steps = st.one_of(st.integers(2, 5), st.none(), st.integers(1, 9))  # mostly within the limit
 patterns = st.lists(success_steps, min_size=1, max_size=4)
-limits = st.integers(1, 8)
+limits = st.one_of(st.integers(4, 8), st.integers(1, 8))
 horizons = st.integers(1, 6)
 fractions = st.floats(0.0, 1.0)  # of the bound R / L
 modes = st.sampled_from(["add", "replace"])
@@ -69,6 +69,8 @@ def test_relabel_rewards_against_reference(
         {"observations": ring_obs, "rewards": ring_rewards}, env=env, horizon=horizon, bonus=bonus, mode=mode
     )
     assert checked.transitions == len(ring_obs)
+    event("ring smaller than the run" if size < len(obs) + len(partial) else "ring holds the whole run")
+    event("bonus transitions checked" if checked.bonus_transitions else "no bonus transition in the ring")
 
 
 def _run_relabeler(envs: list[TaggedEnv], n_steps: int, relabeler: EpisodeRelabeler, batch: bool) -> list[Any]:
@@ -95,7 +97,7 @@ def _run_relabeler(envs: list[TaggedEnv], n_steps: int, relabeler: EpisodeRelabe
 @given(
     env_patterns=st.lists(patterns, min_size=1, max_size=3),
     limit=limits,
-    n_steps=st.integers(1, 30),
+    n_steps=st.one_of(st.integers(8, 30), st.integers(1, 30)),
     horizon=horizons,
     frac=fractions,
     mode=modes,
@@ -126,6 +128,7 @@ def test_episode_relabeler_against_reference(
     expected, _ = reference_bonuses(envs, n_steps, bonus=bonus, window=window, adaptive=adaptive, shared=batch)
     checked = assert_relabelled(episodes, env=envs, horizon=horizon, bonus=expected, mode=mode)
     assert checked.running == 0
+    event("bonus transitions checked" if checked.bonus_transitions else "no bonus transition")
     # The finished episodes written to a user's ring buffer of `size` rows (FIFO).
     ring: deque[tuple[np.ndarray, float]] = deque(maxlen=size)
     for ep in episodes:

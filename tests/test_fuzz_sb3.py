@@ -10,14 +10,14 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, Phase, event, given, settings
 from hypothesis import strategies as st
 
 pytest.importorskip("stable_baselines3")
 
 from stable_baselines3 import SAC
 
-from r2wrap.sb3 import R2Callback, R2DictReplayBuffer, R2ReplayBuffer
+from r2wrap.sb3 import R2Callback, R2DictReplayBuffer, R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.testing import assert_relabelled, make_tagged_vec_env, reference_bonuses
 
 FUZZ = settings(
@@ -25,12 +25,12 @@ FUZZ = settings(
     derandomize=True,
     database=None,
     suppress_health_check=[HealthCheck.too_slow],
-    max_examples=40,
+    max_examples=150,
     phases=[Phase.explicit, Phase.generate, Phase.shrink],
 )
 GAMMA = 0.99
 
-success_steps = st.one_of(st.none(), st.integers(1, 9))
+success_steps = st.one_of(st.integers(2, 5), st.none(), st.integers(1, 9))  # mostly within the limit
 patterns = st.lists(success_steps, min_size=1, max_size=4)
 
 
@@ -55,10 +55,17 @@ def sac(venv: Any, rows: int, dict_obs: bool, **kwargs: Any) -> SAC:
     )
 
 
+def describe(checked: Any, buffer: Any) -> None:
+    """Label the example in hypothesis' statistics, to show the suite is not vacuous."""
+    event("bonus transitions checked" if checked.bonus_transitions else "no bonus transition")
+    event("ring buffer wrapped" if buffer.full else "ring buffer not full")
+    event("a running episode stored" if checked.running else "no running episode")
+
+
 cases = {
     "env_patterns": st.lists(patterns, min_size=1, max_size=3),
-    "limit": st.integers(1, 8),
-    "n_steps": st.integers(1, 30),
+    "limit": st.one_of(st.integers(4, 8), st.integers(1, 8)),
+    "n_steps": st.one_of(st.integers(8, 30), st.integers(1, 30)),
     "horizon": st.integers(1, 6),
     "frac": st.floats(0.0, 1.0),
     "mode": st.sampled_from(["add", "replace"]),
@@ -91,12 +98,14 @@ def test_r2_callback_against_reference(
     model.learn(n_steps * venv.num_envs, callback=callback)
     # The callback freezes the bonus when the episode ends; same-step episodes share it.
     expected, _ = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive)
-    assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=expected, mode=mode)
+    checked = assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=expected, mode=mode)
+    describe(checked, model.replay_buffer)
 
 
 @FUZZ
-@given(**cases)
+@given(**cases, n_step=st.booleans())
 def test_r2_replay_buffer_against_reference(
+    n_step: bool,
     env_patterns: list[list[int | None]],
     limit: int,
     n_steps: int,
@@ -117,8 +126,9 @@ def test_r2_replay_buffer_against_reference(
         venv,
         rows,
         dict_obs,
-        replay_buffer_class=R2DictReplayBuffer if dict_obs else R2ReplayBuffer,
+        replay_buffer_class=R2DictReplayBuffer if dict_obs else (R2NStepReplayBuffer if n_step else R2ReplayBuffer),
         replay_buffer_kwargs={
+            **({"n_steps": 3} if n_step and not dict_obs else {}),
             "horizon": horizon,
             "bonus": bonus,
             "mode": mode,
@@ -129,4 +139,5 @@ def test_r2_replay_buffer_against_reference(
     # The buffer applies the schedule's current value to every stored bonus transition.
     _, now = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive)
     assert model.replay_buffer.schedule.value == pytest.approx(now)
-    assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=now, mode=mode)
+    checked = assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=now, mode=mode)
+    describe(checked, model.replay_buffer)
