@@ -259,3 +259,24 @@ def test_shipped_files_are_small() -> None:
     sums = (REPO_DATASETS / "SHA256SUMS").read_text().splitlines()
     assert len(sums) == 2 * len(SHIPPED)
     assert json.loads((REPO_DATASETS / REACH / "data" / "metadata.json").read_text())["episode_limit"] == 150
+
+
+def _rebuild_matches_shipped(ds_id: str, root: Path) -> None:
+    from r2wrap.datasets.digest import file_sha256, read_checksums
+
+    task, noise = parse_dataset_id(ds_id)
+    build_dataset(task, episodes=100, seed=0, noise=noise, out=root, progress=False)
+    sums = read_checksums(REPO_DATASETS)
+    for name in ("main_data.hdf5", "metadata.json"):
+        rel = f"{ds_id}/data/{name}"
+        assert file_sha256(root / rel) == sums[rel], f"{rel} differs from SHA256SUMS"
+
+
+def test_rebuild_reproduces_shipped_reach_byte_for_byte(tmp_path: Path) -> None:
+    _rebuild_matches_shipped(REACH, tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ds_id", SHIPPED[1:])
+def test_rebuild_reproduces_every_shipped_dataset(tmp_path: Path, ds_id: str) -> None:
+    _rebuild_matches_shipped(ds_id, tmp_path)

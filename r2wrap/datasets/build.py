@@ -29,8 +29,10 @@ from r2wrap.tasks import episode_limit, make_env, resolve_task
 
 __all__ = ["CODE_PERMALINK", "INFO_KEYS", "RecordedEpisode", "build_dataset", "record_episode"]
 
-#: Where the code that built a dataset lives (stored in the metadata as ``code_permalink``).
-CODE_PERMALINK = "https://github.com/r2wrap/r2wrap/blob/v{version}/r2wrap/datasets/build.py"
+#: Where the code that built a dataset lives (stored as ``code_permalink``). There is no public
+#: repository URL yet; when there is, put ``https://.../blob/v{version}/r2wrap/datasets/build.py``
+#: here and rerun ``datasets/build_all.py`` (metadata.json and SHA256SUMS change, the arrays do not).
+CODE_PERMALINK = "r2wrap=={version}:r2wrap/datasets/build.py"
 
 #: Per-step infos stored (row 0 belongs to the reset): ``success`` (bool, what R² reads) and
 #: ``env_reward`` (Meta-World's dense reward; NaN in row 0, which the reset does not measure).
@@ -39,7 +41,7 @@ CODE_PERMALINK = "https://github.com/r2wrap/r2wrap/blob/v{version}/r2wrap/datase
 #: episode's stored seed and actions gives them back.
 INFO_KEYS: tuple[str, ...] = ("success", "env_reward")
 
-_REQUIREMENTS = ("r2wrap", "metaworld", "mujoco", "gymnasium", "minari", "numpy")
+_REQUIREMENTS = ("r2wrap", "metaworld", "mujoco", "gymnasium", "minari", "numpy", "h5py")
 
 
 @dataclass(frozen=True)
