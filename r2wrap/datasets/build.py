@@ -165,9 +165,10 @@ def build_dataset(
 
     Example:
         >>> import tempfile
-        >>> ds = build_dataset("metaworld/reach-v3", episodes=2, out=tempfile.mkdtemp(), progress=False)
-        >>> ds.total_episodes, ds.storage.metadata["expert_success_rate"]
-        (2, 1.0)
+        >>> with tempfile.TemporaryDirectory() as root:
+        ...     ds = build_dataset("metaworld/reach-v3", episodes=2, out=root, progress=False)
+        ...     ds.total_episodes, ds.storage.metadata["expert_success_rate"], ds.storage.metadata["dataset_id"]
+        (2, 1.0, 'r2wrap/metaworld-reach-v3/expert-v0')
 
     Args:
         task: a task name (``"metaworld/reach-v3"``).

@@ -13,8 +13,11 @@ from pathlib import Path
 
 __all__ = ["REPO_DATASETS", "dataset_dir", "list_dataset_ids", "search_roots"]
 
+_ROOT = Path(__file__).resolve().parents[2]  # the repository for a clone; site-packages for a wheel
 #: The repository's ``datasets/`` folder, found relative to this file (``r2wrap/datasets/location.py``).
-REPO_DATASETS = Path(__file__).resolve().parents[2] / "datasets"
+REPO_DATASETS = _ROOT / "datasets"
+# Only a source tree counts: in site-packages, "datasets" is another package's (Hugging Face's).
+_IS_REPO = (_ROOT / "pyproject.toml").is_file()
 
 
 def search_roots() -> list[Path]:
@@ -31,7 +34,8 @@ def search_roots() -> list[Path]:
         roots.append(Path(minari_path))
     if os.environ.get("R2WRAP_DATASETS_PATH"):
         roots.append(Path(os.environ["R2WRAP_DATASETS_PATH"]))
-    roots.append(REPO_DATASETS)
+    if _IS_REPO:
+        roots.append(REPO_DATASETS)
     if not minari_path:
         roots.append(Path.home() / ".minari" / "datasets")
     unique: list[Path] = []

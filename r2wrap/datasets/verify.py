@@ -87,6 +87,13 @@ def verify(dataset_id: str) -> list[Check]:
         themselves, so it still holds where an HDF5 library writes the same data to different bytes.
         The env is ``recover_environment()``, which also proves the env spec can be rebuilt.
 
+    Example:
+        >>> checks = verify("r2wrap/metaworld-reach-v3/expert-v0")
+        >>> [c.name for c in checks if not c.ok]
+        []
+        >>> [c.name for c in checks][:3]
+        ['sha256 main_data.hdf5', 'sha256 metadata.json', 'episodes']
+
     Returns:
         The checks; a dataset is sound when none has ``ok`` False.
 
