@@ -5,17 +5,31 @@ from __future__ import annotations
 import math
 import warnings
 
+import numpy as np
+
 from r2wrap.errors import BonusAboveBoundError, InvalidParameterError
 
-__all__ = ["check_bonus", "max_bonus", "validate_gamma", "validate_horizon", "validate_success_reward"]
+__all__ = [
+    "check_bonus",
+    "max_bonus",
+    "validate_bonus",
+    "validate_gamma",
+    "validate_horizon",
+    "validate_success_reward",
+]
 
 # A bonus written with a few decimals (the authors' 17.1) may sit a hair above the exact bound.
 _REL_TOL = 1e-9
 
 
+_NUMBER = (int, float, np.integer, np.floating)
+
+
 def validate_horizon(horizon: object) -> int:
     """Return ``horizon`` (L) as an int, or raise :class:`InvalidParameterError` if it is not ≥ 1."""
-    if isinstance(horizon, bool) or not isinstance(horizon, int | float) or horizon != int(horizon):
+    if isinstance(horizon, bool | np.bool_) or not isinstance(horizon, _NUMBER) or not math.isfinite(horizon):
+        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
+    if horizon != int(horizon):
         raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
     if horizon < 1:
         raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
@@ -24,7 +38,7 @@ def validate_horizon(horizon: object) -> int:
 
 def validate_success_reward(success_reward: object) -> float:
     """Return ``success_reward`` (R) as a float, or raise if it is not a finite number > 0."""
-    if isinstance(success_reward, bool) or not isinstance(success_reward, int | float):
+    if isinstance(success_reward, bool | np.bool_) or not isinstance(success_reward, _NUMBER):
         raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
     if not math.isfinite(success_reward) or success_reward <= 0:
         raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
@@ -35,7 +49,7 @@ def validate_gamma(gamma: object) -> float | None:
     """Return ``gamma`` as a float (None stays None), or raise if it is outside (0, 1]."""
     if gamma is None:
         return None
-    if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0 < gamma <= 1:
+    if isinstance(gamma, bool | np.bool_) or not isinstance(gamma, _NUMBER) or not 0 < gamma <= 1:
         raise InvalidParameterError(f"`gamma` should be in the interval (0, 1]. Received {gamma!r}")
     return float(gamma)
 
@@ -111,6 +125,6 @@ def check_bonus(
 
 def validate_bonus(bonus: object) -> float:
     """Return ``bonus`` (b) as a float, or raise if it is negative or not finite."""
-    if isinstance(bonus, bool) or not isinstance(bonus, int | float) or not math.isfinite(bonus) or bonus < 0:
+    if isinstance(bonus, bool | np.bool_) or not isinstance(bonus, _NUMBER) or not math.isfinite(bonus) or bonus < 0:
         raise InvalidParameterError(f"`bonus` (b) should be a finite number >= 0. Received {bonus!r}")
     return float(bonus)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from r2wrap.bound import check_bonus, validate_bonus
+from r2wrap.bound import check_bonus, validate_bonus, validate_gamma
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["BonusSchedule"]
@@ -81,6 +81,7 @@ class BonusSchedule:
         gamma: float | None = None,
         allow_above_bound: bool = False,
     ) -> None:
+        validate_gamma(gamma)
         if success_reward is not None and horizon is not None:
             self.bonus = check_bonus(bonus, success_reward, horizon, gamma, allow_above_bound=allow_above_bound)
         else:

@@ -77,20 +77,15 @@ class R2BufferMixin:
         self.rewards[mask] = base + value
         self._written_value = value
 
-    def _maybe_refresh(self) -> None:
-        if self.schedule.value != self._written_value:
-            self.refresh_bonus()
-
-    def _mark(self, rows: np.ndarray, env: int | np.ndarray, steps: np.ndarray) -> None:
+    def _mark(self, rows: np.ndarray, env: int, steps: np.ndarray) -> None:
+        """Record the distances to the success; the rewards are written by the caller afterwards."""
         self.steps_to_end[rows, env] = steps
-        on = (steps >= 1) & (steps <= self.horizon)
-        self.bonus_mask[rows, env] = on
-        value = self.schedule.value
-        self.rewards[rows, env] = np.where(
-            on,
-            (0.0 if self.mode == "replace" else self.raw_rewards[rows, env]) + value,
-            self.raw_rewards[rows, env],
-        )
+        self.bonus_mask[rows, env] = (steps >= 1) & (steps <= self.horizon)
+
+    def _write_bonus(self, rows: np.ndarray, env: int) -> None:
+        on = self.bonus_mask[rows, env]
+        raw = self.raw_rewards[rows, env]
+        self.rewards[rows, env] = np.where(on, (0.0 if self.mode == "replace" else raw) + self._written_value, raw)
 
     # -- online transitions --------------------------------------------------------------------
     def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: list[dict[str, Any]]) -> None:
@@ -106,18 +101,26 @@ class R2BufferMixin:
         self.raw_rewards[row] = np.asarray(reward, dtype=np.float32).reshape(self.n_envs)
         self.steps_to_end[row], self.is_demo[row], self.bonus_mask[row] = -1, False, False
         self.rows_written += 1
+        marked: list[tuple[np.ndarray, int]] = []
         for e, success in zip(np.flatnonzero(done), successes, strict=True):
             if success:
                 # counts [first, count] are the episode's stored steps that are still in the buffer;
                 # e.g. size 4, start 2, count 7: counts 4..7 -> rows 0..3; counts 2, 3 were overwritten.
                 first = max(int(self.episode_start[e]), count - self.horizon, count + 1 - self.buffer_size)
                 counts = np.arange(first, count + 1)
-                self._mark(counts % self.buffer_size, int(e), count - counts)
+                rows = counts % self.buffer_size
+                self._mark(rows, int(e), count - counts)
+                marked.append((rows, int(e)))
                 self.relabelled_episodes += 1
             self.episode_start[e] = count + 1
+        # Record every outcome of this step first, then write: all rows get the same, current value.
+        for success in successes:
             self.schedule.record(success)
-        if len(successes):
-            self._maybe_refresh()
+        if self.schedule.value != self._written_value:
+            self.refresh_bonus()
+        else:
+            for rows, e in marked:
+                self._write_bonus(rows, e)
 
     # -- demonstrations ------------------------------------------------------------------------
     def _after_demo_rows(self, rows: np.ndarray, raw: np.ndarray, steps: np.ndarray, is_demo: np.ndarray) -> None:

@@ -10,7 +10,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-from r2wrap.bound import validate_horizon
+from r2wrap.bound import validate_bonus, validate_horizon, validate_success_reward
 from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
@@ -84,7 +84,8 @@ class R2Callback(BaseCallback):
         super().__init__(verbose)
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
-        self._bonus, self._success_reward = bonus, success_reward
+        self._bonus = None if bonus is None else validate_bonus(bonus)
+        self._success_reward = None if success_reward is None else validate_success_reward(success_reward)
         self._schedule_kwargs = dict(schedule_kwargs, allow_above_bound=allow_above_bound)
         if schedule is not None:
             make_schedule(schedule, bonus, self.horizon, 100.0, None, **schedule_kwargs)  # validates the mix
@@ -112,8 +113,12 @@ class R2Callback(BaseCallback):
             self.schedule = make_schedule(None, self._bonus, self.horizon, r, model.gamma, **self._schedule_kwargs)
         setattr(model, MODEL_ATTR, self.schedule)
         n = self.training_env.num_envs
-        self._rows: list[deque[int]] = [deque(maxlen=self.horizon + 1) for _ in range(n)]
-        self._expected_pos: int | None = None
+        # learn(..., reset_num_timesteps=False) continues the running episodes: keep their rows.
+        # A fresh learn() (num_timesteps reset to 0) reset the envs: forget them.
+        continuing = model.num_timesteps > 0 and len(getattr(self, "_rows", ())) == n
+        if not continuing:
+            self._rows: list[deque[int]] = [deque(maxlen=self.horizon + 1) for _ in range(n)]
+            self._expected_pos: int | None = None
 
     def _env_success_reward(self) -> float:
         try:

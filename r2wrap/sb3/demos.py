@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 
-from r2wrap.bound import max_bonus, validate_bonus, validate_horizon
+from r2wrap.bound import check_bonus, max_bonus, validate_horizon
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.relabel import Mode, bonus_mask, validate_mode
 from r2wrap.sb3.buffer import R2BufferMixin
@@ -61,6 +61,7 @@ def add_demonstrations(
     gamma: float | None = None,
     relabel: bool = True,
     mode: Mode = "add",
+    allow_above_bound: bool = False,
 ) -> int:
     """Write whole demonstration episodes into ``buffer``, labelled the R² way; return how many.
 
@@ -97,9 +98,11 @@ def add_demonstrations(
         gamma: the learner's discount, for the default bonus.
         relabel: False writes the rewards as they are (SAC-Demo).
         mode: "add" or "replace".
+        allow_above_bound: warn instead of raising when ``bonus`` is above eq. (1).
 
     Raises:
         SpaceMismatchError: the demos' observation/action shapes differ from the buffer's (both named).
+        BonusAboveBoundError: ``bonus`` above eq. (1) for R, L and ``gamma``.
         InvalidParameterError: a bonus given for an R² buffer, bad L/b/mode, more demos than the buffer holds,
             non-finite rewards.
     """
@@ -118,8 +121,12 @@ def add_demonstrations(
     t = as_transitions(demos)
     _check_spaces(buffer, t)
     raw = np.asarray(t.rewards, dtype=np.float32)
-    if not np.isfinite(raw).all():
-        raise InvalidParameterError("demonstration rewards should be finite; nothing was written")
+    bad = np.flatnonzero(~np.isfinite(raw))
+    if bad.size:
+        raise InvalidParameterError(
+            f"demonstration `rewards` should be finite; transition {int(bad[0])} holds {raw[bad[0]]} "
+            f"({bad.size} non-finite in all); nothing was written"
+        )
     n = len(t)
     idx = _layout(n, buffer.n_envs)
     rows_needed = idx.shape[0]
@@ -134,7 +141,9 @@ def add_demonstrations(
         )
     b = 0.0  # validated before anything is written: a bad input leaves the buffer as it was
     if relabel and not is_r2:
-        b = validate_bonus(max_bonus(success_reward or 100.0, L, gamma) if bonus is None else bonus)
+        r = 100.0 if success_reward is None else success_reward
+        bound_b = max_bonus(r, L, gamma)
+        b = bound_b if bonus is None else check_bonus(bonus, r, L, gamma, allow_above_bound=allow_above_bound)
     lengths = t.lengths
     ends = np.cumsum(lengths) - 1
     mask = bonus_mask(lengths, np.asarray(t.success, dtype=bool)[ends], L) if relabel else np.zeros(n, bool)
