@@ -102,7 +102,7 @@ class R2BufferMixin:
         self.steps_to_end[row], self.is_demo[row], self.bonus_mask[row] = -1, False, False
         self.rows_written += 1
         marked: list[tuple[np.ndarray, int]] = []
-        for e, success in zip(np.flatnonzero(done), successes, strict=True):
+        for e, success in zip(np.flatnonzero(done).tolist(), successes, strict=True):
             if success:
                 # counts [first, count] are the episode's stored steps that are still in the buffer;
                 # e.g. size 4, start 2, count 7: counts 4..7 -> rows 0..3; counts 2, 3 were overwritten.

@@ -111,12 +111,13 @@ def add_demonstrations(
             "`buffer` should be an SB3 ReplayBuffer with array observations (ReplayBuffer, NStepReplayBuffer, "
             f"R2ReplayBuffer, R2NStepReplayBuffer). Received {type(buffer).__name__}"
         )
-    is_r2 = isinstance(buffer, R2BufferMixin)
-    if is_r2 and horizon is not None and horizon != buffer.horizon:
+    r2_horizon = buffer.horizon if isinstance(buffer, R2BufferMixin) else None
+    is_r2 = r2_horizon is not None
+    if r2_horizon is not None and horizon is not None and horizon != r2_horizon:
         raise InvalidParameterError(
-            f"`horizon` is the R2 buffer's ({buffer.horizon}); pass the same or none. Received {horizon!r}"
+            f"`horizon` is the R2 buffer's ({r2_horizon}); pass the same or none. Received {horizon!r}"
         )
-    L = buffer.horizon if is_r2 else validate_horizon(5 if horizon is None else horizon)
+    L = r2_horizon if r2_horizon is not None else validate_horizon(5 if horizon is None else horizon)
     m = validate_mode(mode)
     t = as_transitions(demos)
     _check_spaces(buffer, t)
