@@ -1,6 +1,6 @@
 """Rebuild the four shipped datasets (100 episodes each, seed 0) and their SHA256SUMS.
 
-    .venv/bin/python datasets/build_all.py            # rewrite datasets/ and datasets/SHA256SUMS
+    .venv/bin/python datasets/build_all.py            # rewrite datasets/minari/ and its SHA256SUMS
     .venv/bin/python datasets/build_all.py --check    # rebuild into a temp folder, compare bytes
 
 ``--check`` prints, for each file, whether the rebuilt bytes equal the ones in SHA256SUMS, and for
@@ -15,12 +15,11 @@ import tempfile
 import warnings
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-# Python puts this folder first on sys.path, where datasets/r2wrap/ (the data) would shadow the package.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
+from r2wrap.datasets import SHIPPED, build_dataset, parse_dataset_id
+from r2wrap.datasets.digest import file_sha256, read_checksums, write_checksums
 
-from r2wrap.datasets import SHIPPED, build_dataset, parse_dataset_id  # noqa: E402
-from r2wrap.datasets.digest import file_sha256, read_checksums, write_checksums  # noqa: E402
+#: The Minari root of the shipped datasets (a subfolder: see r2wrap/datasets/location.py for why).
+ROOT = Path(__file__).resolve().parent / "minari"
 
 
 def build(root: Path, episodes: int, seed: int) -> None:
@@ -30,7 +29,7 @@ def build(root: Path, episodes: int, seed: int) -> None:
 
 
 def check(episodes: int, seed: int) -> int:
-    want = read_checksums(HERE)
+    want = read_checksums(ROOT)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         build(root, episodes, seed)
@@ -53,8 +52,8 @@ def main() -> int:
     warnings.filterwarnings("ignore", message="Constant")  # Meta-World's policies warn on import
     if args.check:
         return check(args.episodes, args.seed)
-    build(HERE, args.episodes, args.seed)
-    print(f"wrote {write_checksums(HERE, SHIPPED)}")
+    build(ROOT, args.episodes, args.seed)
+    print(f"wrote {write_checksums(ROOT, SHIPPED)}")
     return 0
 
 

@@ -16,16 +16,12 @@ import json
 import math
 import sys
 import warnings
-from pathlib import Path
 
 import numpy as np
 
-# Python puts this folder first on sys.path, where datasets/r2wrap/ (the data) would shadow the package.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
-
-from r2wrap.experts import for_task  # noqa: E402
-from r2wrap.tasks import TASKS  # noqa: E402
-from r2wrap.tasks.metaworld_env import MetaWorldTask  # noqa: E402
+from r2wrap.experts import for_task
+from r2wrap.tasks import TASKS
+from r2wrap.tasks.metaworld_env import MetaWorldTask
 
 
 def limit_rule(longest: int | None) -> int:

@@ -63,11 +63,11 @@ def load(dataset_id: str) -> Any:
 
     Note:
         Searched, in order: ``MINARI_DATASETS_PATH`` (when set), ``R2WRAP_DATASETS_PATH`` (when
-        set), the repository's ``datasets/`` folder (the shipped datasets; found relative to the
-        installed package, so an editable install or a source checkout needs no setting), and
+        set), the repository's ``datasets/minari`` folder (the shipped datasets; found relative to
+        the installed package, so an editable install or a source checkout needs no setting), and
         Minari's default ``~/.minari/datasets`` (when ``MINARI_DATASETS_PATH`` is unset). A wheel does
-        not carry ``datasets/``: point ``R2WRAP_DATASETS_PATH`` at a clone's ``datasets/`` or
-        rebuild them with ``r2wrap datasets build``.
+        not carry it: point ``R2WRAP_DATASETS_PATH`` at a clone's ``datasets/minari`` or rebuild
+        them with ``r2wrap datasets build``.
 
     Example:
         >>> ds = load("r2wrap/metaworld-reach-v3/expert-v0")

@@ -1,9 +1,14 @@
-"""Where datasets are found: ``MINARI_DATASETS_PATH``, the repository's ``datasets/``, Minari's default.
+"""Where datasets are found: ``MINARI_DATASETS_PATH``, the repository's ``datasets/minari``, Minari's default.
 
-An installed r2wrap finds the shipped datasets in the ``datasets/`` folder beside its package
-(``<repo>/datasets`` for a clone installed with ``pip install -e .``). A wheel does not carry them:
-set ``MINARI_DATASETS_PATH`` to a clone's ``datasets/`` folder, or ``R2WRAP_DATASETS_PATH``, or
-rebuild them with ``r2wrap datasets build`` (byte-for-byte the same files).
+An installed r2wrap finds the shipped datasets in ``datasets/minari/`` of the source tree its
+package lives in (a clone installed with ``pip install -e .``). A wheel does not carry them: set
+``R2WRAP_DATASETS_PATH`` (or ``MINARI_DATASETS_PATH``) to a clone's ``datasets/minari``, or rebuild
+them with ``r2wrap datasets build`` (byte-for-byte the same files).
+
+Why ``datasets/minari`` and not ``datasets``: Minari's layout puts the data in a folder named after
+the id's namespace, ``r2wrap/``; in a folder that holds it, ``import r2wrap`` finds that folder (a
+namespace package) before the editable install's finder, so Python started in ``datasets/`` would
+see no r2wrap package.
 """
 
 from __future__ import annotations
@@ -14,8 +19,8 @@ from pathlib import Path
 __all__ = ["REPO_DATASETS", "dataset_dir", "list_dataset_ids", "search_roots"]
 
 _ROOT = Path(__file__).resolve().parents[2]  # the repository for a clone; site-packages for a wheel
-#: The repository's ``datasets/`` folder, found relative to this file (``r2wrap/datasets/location.py``).
-REPO_DATASETS = _ROOT / "datasets"
+#: The shipped datasets' Minari root, found relative to this file (``r2wrap/datasets/location.py``).
+REPO_DATASETS = _ROOT / "datasets" / "minari"
 # Only a source tree counts: in site-packages, "datasets" is another package's (Hugging Face's).
 _IS_REPO = (_ROOT / "pyproject.toml").is_file()
 
@@ -25,7 +30,7 @@ def search_roots() -> list[Path]:
 
     1. ``MINARI_DATASETS_PATH`` when set (where ``r2wrap datasets build`` writes by default),
     2. ``R2WRAP_DATASETS_PATH`` when set,
-    3. the repository's ``datasets/`` (the shipped ones),
+    3. the repository's ``datasets/minari`` (the shipped ones),
     4. Minari's default ``~/.minari/datasets`` when ``MINARI_DATASETS_PATH`` is not set.
     """
     roots: list[Path] = []
