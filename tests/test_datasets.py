@@ -280,3 +280,18 @@ def test_rebuild_reproduces_shipped_reach_byte_for_byte(tmp_path: Path) -> None:
 @pytest.mark.parametrize("ds_id", SHIPPED[1:])
 def test_rebuild_reproduces_every_shipped_dataset(tmp_path: Path, ds_id: str) -> None:
     _rebuild_matches_shipped(ds_id, tmp_path)
+
+
+def test_import_without_minari_gives_install_hint() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['minari'] = None; sys.modules['h5py'] = None\n"
+        "import r2wrap.datasets as d\n"
+        "try:\n    d.load('r2wrap/metaworld-reach-v3/expert-v0')\n"
+        "except d.CorruptDatasetError:\n    raise\n"
+        "except ImportError as e:\n    print('hint:', e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert 'pip install "r2wrap[minari]"' in out.stdout
