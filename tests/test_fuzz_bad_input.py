@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import gymnasium as gym
@@ -34,6 +35,7 @@ sb3 = pytest.importorskip("stable_baselines3")
 from stable_baselines3 import PPO, SAC  # noqa: E402
 from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
 
+from r2wrap.datasets import to_transitions  # noqa: E402
 from r2wrap.sb3 import R2Callback, R2ReplayBuffer, add_demonstrations  # noqa: E402
 
 OBS = gym.spaces.Box(-1, 1, (2,))
@@ -82,6 +84,20 @@ def demos(reward: float = 100.0, obs_dim: int = 2, act_dim: int = 1) -> Transiti
         np.zeros((3, obs_dim)), np.zeros((3, act_dim)), np.array([0.0, 0.0, reward]), np.zeros((3, obs_dim)),
         ends == 0, np.zeros(3, bool), ends, np.ones(3, bool), np.ones(3, bool),
     )  # fmt: skip
+
+
+def minari_like_episode(last_reward: float) -> Any:
+    """An episode as Minari gives it: T+1 observations, T of everything else."""
+    ends = np.array([2, 1, 0])
+    rewards = np.array([0.0, 0.0, last_reward])
+    return SimpleNamespace(
+        observations=np.zeros((4, 2)),
+        actions=np.zeros((3, 1)),
+        rewards=rewards,
+        terminations=ends == 0,
+        truncations=ends < 0,
+        infos={"success": [False, False, True]},
+    )
 
 
 def sac(success_at: int = 2, replay_buffer_class: Any = None, **kwargs: Any) -> SAC:
@@ -185,7 +201,7 @@ CASES: list[Bad] = [
         lambda _: RewardRelabelWrapper(TaggedEnv(), bonus=-1.0)),
     Bad("b < 0", "R2ReplayBuffer", IPE, ("`bonus`", "Received -1.0"),
         lambda _: R2ReplayBuffer(8, OBS, ACT, bonus=-1.0)),
-    Bad("b < 0", "R2Callback (at learn)", IPE, ("`bonus`", "Received -1.0"),
+    Bad("b < 0", "R2Callback", IPE, ("`bonus`", "Received -1.0"),
         lambda model: learn(model, R2Callback(bonus=-1.0)), sac),
     Bad("b < 0", "add_demonstrations", IPE, ("`bonus`", "Received -1.0"),
         lambda buf: add_demonstrations(buf, demos(), bonus=-1.0), plain_buffer),
@@ -207,6 +223,8 @@ CASES: list[Bad] = [
         lambda _: R2ReplayBuffer(8, OBS, ACT, horizon=L, bonus=ABOVE)),
     Bad("b above bound", "R2Callback (at learn)", BonusAboveBoundError, ("`bonus` 20.0", "gamma=0.99"),
         lambda model: learn(model, R2Callback(horizon=L, bonus=20.0)), sac),
+    Bad("b above bound", "add_demonstrations", BonusAboveBoundError, ("`bonus` 80.0", "50.0"),
+        lambda buf: add_demonstrations(buf, demos(), horizon=2, bonus=80.0), plain_buffer),
     # -- R <= 0 ---------------------------------------------------------------------------------------
     Bad("R <= 0", "max_bonus", IPE, ("`success_reward`", "Received 0"), lambda _: max_bonus(0, L)),
     Bad("R <= 0", "check_bonus", IPE, ("`success_reward`", "Received -1.0"),
@@ -217,12 +235,14 @@ CASES: list[Bad] = [
         lambda _: RewardRelabelWrapper(TaggedEnv(), success_reward=0.0)),
     Bad("R <= 0", "R2ReplayBuffer", IPE, ("`success_reward`", "Received 0.0"),
         lambda _: R2ReplayBuffer(8, OBS, ACT, success_reward=0.0)),
-    Bad("R <= 0", "R2Callback (at learn)", IPE, ("`success_reward`", "Received -1.0"),
+    Bad("R <= 0", "R2Callback", IPE, ("`success_reward`", "Received -1.0"),
         lambda model: learn(model, R2Callback(success_reward=-1.0)), sac),
     Bad("R <= 0", "add_demonstrations", IPE, ("`success_reward`", "Received -1.0"),
         lambda buf: add_demonstrations(buf, demos(), success_reward=-1.0), plain_buffer),
     Bad("R <= 0", "assert_relabelled", IPE, ("`success_reward`", "Received 0.0"),
         lambda _: assert_relabelled(ONE, env=TaggedEnv(), horizon=1, bonus=1.0, success_reward=0.0)),
+    Bad("R <= 0", "add_demonstrations (R=0)", IPE, ("`success_reward`", "Received 0.0"),
+        lambda buf: add_demonstrations(buf, demos(), success_reward=0.0), plain_buffer),
     # -- gamma outside (0, 1] ----------------------------------------------------------------------
     Bad("gamma outside (0, 1]", "max_bonus", IPE, ("`gamma`", "Received 0"), lambda _: max_bonus(R, L, 0)),
     Bad("gamma outside (0, 1]", "check_bonus", IPE, ("`gamma`", "Received 1.5"),
@@ -251,6 +271,10 @@ CASES: list[Bad] = [
     Bad("non-finite reward", "R2ReplayBuffer.add", IPE, ("`reward`", "Received [inf]"),
         lambda buf: buf.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 1)), np.array([INF]), np.array([True]),
                             [{"is_success": True}]), r2_buffer),
+    Bad("non-finite reward", "add_demonstrations", IPE, ("rewards", "nan"),
+        lambda buf: add_demonstrations(buf, demos(reward=NAN), horizon=2, bonus=1.0), plain_buffer),
+    Bad("non-finite reward", "to_transitions", IPE, ("rewards", "inf"),
+        lambda _: to_transitions([minari_like_episode(INF)], horizon=2)),
     # -- missing success signal --------------------------------------------------------------------------
     Bad("missing success signal", "RewardRelabelWrapper.step", NoSuccess, ("success_key", "'success'"),
         wrapper_step, lambda: RewardRelabelWrapper(TaggedEnv(success_key=None))),

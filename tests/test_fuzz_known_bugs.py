@@ -1,8 +1,11 @@
-"""Regression tests for bugs the fuzz and bad-input suites found (all fixed).
+"""Regression tests for bugs the fuzz and bad-input suites found; the ones still open are strict xfails.
 
 The shrunk examples come from tests/test_fuzz_sb3.py and tests/test_fuzz_bad_input.py: a
 same-step stale bonus in R2ReplayBuffer, an episode across two learn() calls losing its bonus in
-R2Callback, add_demonstrations not checking eq. (1) or R, numpy scalars refused, gamma unchecked.
+R2Callback, add_demonstrations not checking eq. (1) or R, numpy scalars refused, gamma unchecked
+(all fixed). Open: a Transitions relabelled by to_transitions gets the bonus again in add_demonstrations
+(from tests/test_fuzz_datasets.py). A strict xfail turns into a failure once its bug is fixed: then drop
+its marker.
 """
 
 from __future__ import annotations
@@ -110,3 +113,24 @@ def test_bonus_schedule_refuses_bad_gamma_alone() -> None:
 def test_r2_callback_validates_bonus_at_construction() -> None:
     with pytest.raises(InvalidParameterError, match="Received -1.0"):
         R2Callback(bonus=-1.0)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="add_demonstrations relabels a Transitions it is given even when to_transitions already did: with both "
+    "defaults (bonus=None, the bound b=20 for R=100, L=5) the non-final steps get 2b=40, above eq. (1); "
+    "nothing in Transitions says whether it is labelled (r2wrap/sb3/demos.py, r2wrap/datasets/convert.py)",
+)
+def test_to_transitions_then_add_demonstrations_gives_one_bonus() -> None:
+    from r2wrap.datasets import to_transitions
+
+    t = _demos()
+    episode = type("Episode", (), {})()
+    episode.observations = np.zeros((4, 2))
+    episode.actions, episode.rewards = t.actions, t.rewards
+    episode.terminations, episode.truncations = t.terminations, t.truncations
+    episode.infos = {"success": [False, False, True]}
+    buf = _plain_buffer()
+    add_demonstrations(buf, to_transitions([episode], horizon=5), horizon=5)
+    assert buf.rewards[:3, 0].tolist() == [20.0, 20.0, 100.0]

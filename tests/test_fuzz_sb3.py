@@ -120,8 +120,6 @@ def test_r2_replay_buffer_against_reference(
     key = "observation" if dict_obs else None
     venv = make_tagged_vec_env(len(env_patterns), patterns=env_patterns, max_episode_steps=limit, observation_key=key)
     bonus = frac * 100.0 / horizon  # no gamma given to the buffer: the undiscounted bound
-    # Adaptive with several sub-envs hits a known bug (test_r2_replay_buffer_same_step_bonus_is_stale).
-    adaptive = adaptive and venv.num_envs == 1
     model = sac(
         venv,
         rows,
