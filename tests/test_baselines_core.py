@@ -168,3 +168,17 @@ def test_return_buffer_demonstrations_two_columns() -> None:
             tag = buf.observations[row, col, :2]  # [episode, step]
             k = int(tag[0]) * 3 + int(tag[1])
             assert buf.returns_base[row, col] == pytest.approx(g[k])
+
+
+def test_return_buffer_online_episode_never_spans_foreign_rows() -> None:
+    """Demos written without after_demonstrations: the running episode restarts after them."""
+    from r2wrap.sb3 import add_demonstrations
+
+    buf = ReturnReplayBuffer(100, OBS, ACT, gamma=0.5)
+    z, a = np.zeros((1, 3)), np.zeros((1, 1))
+    for t in range(4):  # one episode of 4 steps, R on the last; demos arrive after its second step
+        if t == 2:
+            add_demonstrations(buf, toy_demos(1, 3), relabel=False)  # rows 2..4
+        buf.add(z, z, a, np.array([100.0 * (t == 3)]), np.array([t == 3]), [{}])
+    np.testing.assert_allclose(buf.returns_base[5:7, 0], [50.0, 100.0])  # rows 5, 6: the episode's end
+    assert np.isnan(buf.returns_base[:5, 0]).all()  # its start (cut off) and the demo rows

@@ -1,7 +1,21 @@
 """The paper's comparison learners as small subclasses of SB3's SAC, by name.
 
+========  ===========  ==========================================================================
+method    class        what differs from SB3's SAC
+========  ===========  ==========================================================================
+sac       ``SAC``      nothing; no demonstrations
+demo      ``SACDemo``  demonstrations in the replay buffer, raw rewards
+fd        ``SACfD``    + ``lambda_n`` · n-step TD loss (same rows as the 1-step loss); demos in buffer
+bc        ``SACBC``    separate demo buffer mixed into every batch; + ``lambda_bc`` · Σ BC loss
+sail      ``SACSAIL``  + ``sail_alpha`` · clip(max(Q̄, G) − V̄) in the TD target; demos in buffer
+r2        ``SAC``      ``R2ReplayBuffer`` (R² labels on demos and online successes); no subclass
+stir2     ``STIR2``    R² + n-step + BC + SAIL, each weight configurable
+bconly    ``BCOnly``   behaviour cloning on the demos alone, no env step (the floor)
+========  ===========  ==========================================================================
+
 ``METHODS``, :func:`defaults` and :func:`build` need no torch until a model is built; the learner
-classes load on first access (``from r2wrap.baselines import SACBC``).
+classes load on first access (``from r2wrap.baselines import SACBC``). All of them share one
+restatement of SB3's update with hooks (``r2wrap.baselines._sac.HookedSAC``).
 """
 
 from __future__ import annotations

@@ -96,7 +96,9 @@ class ReturnsMixin:
         decay reaches stored returns too. Both are NaN while the episode runs (and for a transition
         whose episode the ring buffer cut); time-limit truncated episodes get the return of the
         steps they have (no bootstrap). Demonstrations written by ``add_demonstrations`` get their
-        returns from :meth:`after_demonstrations`. ``gamma`` is the learner's.
+        returns from :meth:`after_demonstrations` (the learners' ``add_demonstrations`` calls it);
+        rows written behind the buffer's back make the running episodes restart after them, so an
+        online return never sums across them. ``gamma`` is the learner's.
     """
 
     buffer_size: int
@@ -115,6 +117,7 @@ class ReturnsMixin:
         self.returns_bonus = np.zeros(shape, dtype=np.float64)
         self._writes = 0  # rows ever written; write k is row k % buffer_size
         self._ret_start = np.zeros(self.n_envs, dtype=np.int64)
+        self._next_row = 0  # where our next add should land; elsewhere means rows were written behind our back
 
     def _bonus_now(self) -> float:
         return float(getattr(self, "_written_value", 0.0)) if hasattr(self, "bonus_mask") else 0.0
@@ -125,10 +128,16 @@ class ReturnsMixin:
         return np.zeros(np.shape(self.rewards[rows, env]), dtype=np.float64)
 
     def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: list[dict[str, Any]]) -> None:
-        row, count = self.pos, self._writes
+        row = self.pos
+        jump = (row - self._next_row) % self.buffer_size
+        if jump:  # something else wrote rows since our last add (demos): running episodes restart here
+            self._writes += jump
+            self._ret_start[:] = self._writes
+        count = self._writes
         super().add(obs, next_obs, action, reward, done, infos)  # type: ignore[misc]
         self.returns_base[row], self.returns_bonus[row] = np.nan, 0.0
         self._writes += 1
+        self._next_row = self.pos
         for e in np.flatnonzero(np.asarray(done, dtype=bool).reshape(self.n_envs)):
             first = max(int(self._ret_start[e]), count + 1 - self.buffer_size)
             rows = np.arange(first, count + 1) % self.buffer_size
@@ -157,6 +166,7 @@ class ReturnsMixin:
         self.returns_bonus[rows] = discounted_returns(bonus, lengths, self.return_gamma)[idx]
         self._writes += idx.shape[0]
         self._ret_start[:] = self._writes  # as the R² buffer: a running episode restarts after demos
+        self._next_row = self.pos
 
     def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> Any:  # a Batch
         env_inds = peek_env_indices(self.n_envs, len(batch_inds))

@@ -1,0 +1,70 @@
+"""The learners on a Meta-World task with the shipped demonstrations: smoke, and a marked learning check."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+pytest.importorskip("metaworld")
+
+from r2wrap.baselines import METHODS, build, defaults
+from r2wrap.datasets import dataset_id, load, to_transitions
+from r2wrap.tasks import make_env
+from r2wrap.transitions import Transitions
+
+TASK = "button-press-v3"
+
+
+def _first_episodes(t: Transitions, k: int) -> Transitions:
+    n = int(t.lengths[:k].sum())
+    return Transitions(**{f.name: getattr(t, f.name)[:n] for f in fields(t)})
+
+
+@pytest.fixture(scope="module")
+def demos() -> Transitions:
+    return to_transitions(load(dataset_id(TASK)), bonus=0)  # raw rewards: each method labels its own
+
+
+def evaluate(model, env, episodes: int) -> float:
+    wins = 0
+    for _ in range(episodes):
+        obs, _ = env.reset()
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
+            done = terminated or truncated
+        wins += bool(info["is_success"])
+    return wins / episodes
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_each_method_trains_300_steps_on_metaworld_and_reloads(method, demos, tmp_path) -> None:
+    env = make_env(TASK, seed=0)
+    tiny = dict(net_arch=[16], batch_size=32, learning_starts=100, buffer_size=5000, demo_batch_size=16)
+    model, callbacks = build(
+        method,
+        env,
+        demos=_first_episodes(demos, 10),
+        seed=0,
+        hyper={k: v for k, v in tiny.items() if k in defaults(method)},
+    )
+    model.learn(300, callback=callbacks)
+    model.save(tmp_path / "model")
+    loaded = type(model).load(tmp_path / "model", env=env)
+    obs, _ = env.reset()
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+
+
+@pytest.mark.slow
+def test_r2_and_demo_beat_sac_without_demos(demos) -> None:
+    """The paper's ordering on a small budget: both demo methods above SAC without demos (which stays at 0)."""
+    steps, episodes, rates = 6000, 50, {}
+    for method in ("sac", "demo", "r2"):
+        model, callbacks = build(
+            method, make_env(TASK, seed=0), demos=None if method == "sac" else demos, seed=0, hyper={}
+        )
+        model.learn(steps, callback=callbacks)
+        rates[method] = evaluate(model, make_env(TASK, seed=1000), episodes)
+    assert rates["r2"] > rates["sac"] and rates["demo"] > rates["sac"], rates
