@@ -323,6 +323,8 @@ CASES: list[Bad] = [
         lambda _: EpisodeRelabeler(1, bonus=3.0, schedule=BonusSchedule(1.0))),
     Bad("episodes < 1", "check_env", IPE, ("`n_episodes`", "Received 0"),
         lambda _: check_env(TaggedEnv(), n_episodes=0)),
+    Bad("policy not callable", "check_env", IPE, ("`policy`", "Received 'expert'"),
+        lambda _: check_env(TaggedEnv(), policy="expert")),  # type: ignore[arg-type]
 ]  # fmt: skip
 
 

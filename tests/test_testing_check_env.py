@@ -206,3 +206,22 @@ def test_not_an_env() -> None:
         check_env(3)  # type: ignore[arg-type]
     with pytest.raises(InvalidParameterError, match="It built 3"):
         check_env(lambda: 3)  # type: ignore[arg-type, return-value]
+
+
+def test_policy_drives_the_episodes() -> None:
+    seen: list[np.ndarray] = []
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        seen.append(obs)
+        return np.zeros(1, dtype=np.float32)
+
+    report = check_env(r2_env(), n_episodes=2, policy=policy)
+    assert report.ok and len(seen) == report.steps == 6
+    assert seen[0].tolist() == [0.0, 0.0, 0.0] and seen[1].tolist() == [0.0, 0.0, 1.0]
+
+
+def test_bad_policy() -> None:
+    from r2wrap.errors import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError, match="`policy`.*Received 3"):
+        check_env(r2_env(), policy=3)  # type: ignore[arg-type]

@@ -65,3 +65,9 @@ def test_task_name_resolves_to_make_env() -> None:
 def test_metaworld_task_is_ready() -> None:
     pytest.importorskip("metaworld")
     assert main(["check", "metaworld/reach-v3", "--episodes", "2"]) == 0
+
+
+def test_metaworld_task_with_its_expert_checks_the_success_rules(capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("metaworld")
+    assert main(["check", "metaworld/reach-v3", "--episodes", "1", "--expert", "--strict"]) == 0
+    assert "0 error(s), 0 warning(s)" in capsys.readouterr().out

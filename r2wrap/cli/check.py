@@ -61,8 +61,17 @@ def run(args: argparse.Namespace) -> int:
     from r2wrap.testing.checker import check_env
 
     factory = env_factory(args.target)
+    policy = None
+    if args.expert:
+        experts = importlib.import_module("r2wrap.experts")
+        policy = experts.for_task(args.target, seed=args.seed)
     report = check_env(
-        factory, seed=args.seed, n_episodes=args.episodes, success_key=args.success_key, max_steps=args.max_steps
+        factory,
+        seed=args.seed,
+        n_episodes=args.episodes,
+        success_key=args.success_key,
+        max_steps=args.max_steps,
+        policy=policy,
     )
     print(report)
     failed = not report.ok or (args.strict and report.warnings)
@@ -85,6 +94,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=5, help="episodes of random actions (default 5)")
     parser.add_argument("--max-steps", type=int, default=1000, help="longest episode checked (default 1000)")
     parser.add_argument("--success-key", default=None, help="the info key holding success, if not success/is_success")
+    parser.add_argument(
+        "--expert",
+        action="store_true",
+        help="act with the task's scripted expert (r2wrap.experts.for_task) instead of random actions, so that "
+        "successes happen and the success rules are checked",
+    )
     parser.add_argument("--strict", action="store_true", help="exit 1 on warnings too")
     parser.set_defaults(func=run)
     return parser

@@ -177,8 +177,17 @@ def _first_observations(env: gym.Env[Any, Any], seed: int) -> list[Any]:
 
 
 class _Checker:
-    def __init__(self, env: gym.Env[Any, Any], seed: int, success_key: str | None, max_steps: int) -> None:
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        seed: int,
+        success_key: str | None,
+        max_steps: int,
+        policy: Callable[[Any], Any] | None = None,
+    ) -> None:
         self.env, self.seed, self.success_key, self.max_steps = env, seed, success_key, max_steps
+        self.policy = policy
+        self.last_obs: Any = None
         self.out = _Collector()
         self.report = Report(env=_name(env))
         self.key: str | None = success_key
@@ -258,12 +267,13 @@ class _Checker:
             )
             return False
         self.check_obs(result[0], where)
+        self.last_obs = result[0]
         self.success_of(result[1], where, at_reset=True)
         return True
 
     def step(self, episode: int, t: int) -> tuple[bool, bool, bool] | None:
         where = f"episode {episode} step {t}"
-        action = self.env.action_space.sample()
+        action = self.env.action_space.sample() if self.policy is None else self.policy(self.last_obs)
         try:
             result = self.env.step(action)
         except MissingSuccessSignalError as exc:
@@ -274,7 +284,7 @@ class _Checker:
             self.out.add(
                 "action-space",
                 "error",
-                f"step() raised {type(exc).__name__}: {exc} on action_space.sample() = {_short(action)}",
+                f"step() raised {type(exc).__name__}: {exc} on the action {_short(action)}",
                 "make action_space describe the actions step() accepts",
             )
             return None
@@ -299,6 +309,7 @@ class _Checker:
             self.out.add("api", "error", f"info at {where} is {type(info).__name__}", "return a dict info")
             return None
         self.check_obs(obs, where)
+        self.last_obs = obs
         if not _finite_scalar(reward):
             self.out.add(
                 "reward",
@@ -365,9 +376,10 @@ class _Checker:
             self.out.add(
                 "success-seen",
                 "warning",
-                f"no success in {self.report.episodes} episode(s) of random actions",
-                "check with an env (or seed) where random actions can succeed, e.g. a TaggedEnv, "
-                "to test the success rules",
+                f"no success in {self.report.episodes} episode(s) of "
+                + ("random actions" if self.policy is None else "the policy's actions"),
+                "pass policy= (e.g. a scripted expert: r2wrap.experts.for_task(task); `r2wrap check --expert`) "
+                "so that successes happen and the success rules are checked",
             )
 
     def judge_step(
@@ -451,6 +463,7 @@ def check_env(
     n_episodes: int = 5,
     success_key: str | None = None,
     max_steps: int = 1000,
+    policy: Callable[[Any], Any] | None = None,
 ) -> Report:
     """Check that ``env`` is ready for R², and report what to change.
 
@@ -462,8 +475,9 @@ def check_env(
         observations lie in ``observation_space``, rewards are finite, and the same seed gives the
         same first observations (compared on two fresh copies of the env: made by ``env`` when it is
         a factory, else deep copies taken before anything else, else two resets of ``env``). The
-        run takes ``n_episodes`` episodes of seeded random actions, each at most ``max_steps``
-        long. An env that raises does not crash the check: the exception becomes an error.
+        run takes ``n_episodes`` episodes of seeded random actions (or of ``policy``'s, e.g. a
+        scripted expert, where random actions never succeed), each at most ``max_steps`` long. An
+        env that raises does not crash the check: the exception becomes an error.
 
     Example:
         >>> from r2wrap import RewardRelabelWrapper
@@ -480,6 +494,8 @@ def check_env(
         n_episodes: episodes to run (≥ 1).
         success_key: the info key that holds success, if not one of :data:`~r2wrap.SUCCESS_KEYS`.
         max_steps: the longest an episode may run before the check gives up on it.
+        policy: a function ``obs -> action`` to act with instead of random actions (the seeding
+            rule always uses seeded random actions).
 
     Returns:
         A :class:`Report`: ``report.ok``, ``report.errors``, ``report.warnings``, ``str(report)``,
@@ -502,7 +518,9 @@ def check_env(
         if not isinstance(env, gym.Env):
             raise InvalidParameterError(f"`env` should build a gymnasium.Env. It built {env!r}")
     copies = _fresh_copies(env, factory)
-    checker = _Checker(env, seed, success_key, max_steps)
+    if policy is not None and not callable(policy):
+        raise InvalidParameterError(f"`policy` should be a function obs -> action. Received {policy!r}")
+    checker = _Checker(env, seed, success_key, max_steps, policy)
     checker.run(n_episodes)
     if copies is not None or not checker.out.first:
         checker.seeding(copies)
