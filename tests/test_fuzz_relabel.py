@@ -103,6 +103,7 @@ def _run_relabeler(envs: list[TaggedEnv], n_steps: int, relabeler: EpisodeRelabe
     mode=modes,
     adaptive=st.booleans(),
     window=st.integers(1, 5),
+    decay=st.one_of(st.none(), st.tuples(st.integers(1, 4), st.integers(1, 4))),
     batch=st.booleans(),
     size=st.integers(1, 30),
 )
@@ -115,20 +116,27 @@ def test_episode_relabeler_against_reference(
     mode: Any,
     adaptive: bool,
     window: int,
+    decay: tuple[int, int] | None,
     batch: bool,
     size: int,
 ) -> None:
     envs = [TaggedEnv(success_at=p, max_episode_steps=limit, env_id=i) for i, p in enumerate(env_patterns)]
     bonus = frac * 100.0 / horizon
+    decay_options: dict[str, Any] = {"decay": False}
+    if decay is not None:
+        decay_options = {"decay": True, "patience": decay[0], "decay_episodes": decay[1]}
     relabeler = EpisodeRelabeler(
-        len(envs), horizon=horizon, bonus=bonus, mode=mode, adaptive=adaptive, decay=False, window=window
+        len(envs), horizon=horizon, bonus=bonus, mode=mode, adaptive=adaptive, window=window, **decay_options
     )
     episodes = _run_relabeler(envs, n_steps, relabeler, batch)
     # push_batch() shares one bonus among the episodes that end together; push() records each as it ends.
-    expected, _ = reference_bonuses(envs, n_steps, bonus=bonus, window=window, adaptive=adaptive, shared=batch)
+    expected, _ = reference_bonuses(
+        envs, n_steps, bonus=bonus, window=window, adaptive=adaptive, shared=batch, **decay_options
+    )
     checked = assert_relabelled(episodes, env=envs, horizon=horizon, bonus=expected, mode=mode)
     assert checked.running == 0
     event("bonus transitions checked" if checked.bonus_transitions else "no bonus transition")
+    event("decay started" if relabeler.schedule.decay_start is not None else "no decay")
     # The finished episodes written to a user's ring buffer of `size` rows (FIFO).
     ring: deque[tuple[np.ndarray, float]] = deque(maxlen=size)
     for ep in episodes:

@@ -55,8 +55,16 @@ def sac(venv: Any, rows: int, dict_obs: bool, **kwargs: Any) -> SAC:
     )
 
 
-def describe(checked: Any, buffer: Any) -> None:
+def options(decay: tuple[int, int] | None) -> dict[str, Any]:
+    """The schedule's decay options for an example (no decay, or a short patience and length)."""
+    if decay is None:
+        return {"decay": False}
+    return {"decay": True, "patience": decay[0], "decay_episodes": decay[1]}
+
+
+def describe(checked: Any, buffer: Any, schedule: Any) -> None:
     """Label the example in hypothesis' statistics, to show the suite is not vacuous."""
+    event("decay started" if schedule.decay_start is not None else "no decay")
     event("bonus transitions checked" if checked.bonus_transitions else "no bonus transition")
     event("ring buffer wrapped" if buffer.full else "ring buffer not full")
     event("a running episode stored" if checked.running else "no running episode")
@@ -71,6 +79,7 @@ cases = {
     "mode": st.sampled_from(["add", "replace"]),
     "adaptive": st.booleans(),
     "window": st.integers(1, 5),
+    "decay": st.one_of(st.none(), st.tuples(st.integers(1, 4), st.integers(1, 4))),  # (patience, decay_episodes)
     "rows": st.integers(1, 40),
     "dict_obs": st.booleans(),
 }
@@ -87,6 +96,7 @@ def test_r2_callback_against_reference(
     mode: Any,
     adaptive: bool,
     window: int,
+    decay: tuple[int, int] | None,
     rows: int,
     dict_obs: bool,
 ) -> None:
@@ -94,12 +104,12 @@ def test_r2_callback_against_reference(
     venv = make_tagged_vec_env(len(env_patterns), patterns=env_patterns, max_episode_steps=limit, observation_key=key)
     bonus = frac * discounted_bound(horizon, GAMMA)
     model = sac(venv, rows, dict_obs)
-    callback = R2Callback(horizon=horizon, bonus=bonus, mode=mode, adaptive=adaptive, decay=False, window=window)
+    callback = R2Callback(horizon=horizon, bonus=bonus, mode=mode, adaptive=adaptive, window=window, **options(decay))
     model.learn(n_steps * venv.num_envs, callback=callback)
     # The callback freezes the bonus when the episode ends; same-step episodes share it.
-    expected, _ = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive)
+    expected, _ = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, **options(decay))
     checked = assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=expected, mode=mode)
-    describe(checked, model.replay_buffer)
+    describe(checked, model.replay_buffer, callback.schedule)
 
 
 @FUZZ
@@ -114,6 +124,7 @@ def test_r2_replay_buffer_against_reference(
     mode: Any,
     adaptive: bool,
     window: int,
+    decay: tuple[int, int] | None,
     rows: int,
     dict_obs: bool,
 ) -> None:
@@ -130,12 +141,12 @@ def test_r2_replay_buffer_against_reference(
             "horizon": horizon,
             "bonus": bonus,
             "mode": mode,
-            "schedule_kwargs": {"adaptive": adaptive, "decay": False, "window": window},
+            "schedule_kwargs": {"adaptive": adaptive, "window": window, **options(decay)},
         },
     )
     model.learn(n_steps * venv.num_envs)
     # The buffer applies the schedule's current value to every stored bonus transition.
-    _, now = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive)
+    _, now = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, **options(decay))
     assert model.replay_buffer.schedule.value == pytest.approx(now)
     checked = assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=now, mode=mode)
-    describe(checked, model.replay_buffer)
+    describe(checked, model.replay_buffer, model.replay_buffer.schedule)

@@ -234,3 +234,19 @@ def test_plugin_fixtures(r2_tagged_env: Any, r2_tagged_vec_env: Any, r2_minari_p
     venv = r2_tagged_vec_env(n_envs=3, backend="gymnasium")
     assert venv.num_envs == 3
     assert os.environ["MINARI_DATASETS_PATH"] == str(r2_minari_path) and r2_minari_path.is_dir()
+
+
+def test_testing_tools_work_without_sb3() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['stable_baselines3'] = None; sys.modules['torch'] = None\n"
+        "from r2wrap.errors import DependencyNotInstalled\n"
+        "from r2wrap.testing import check_env, make_tagged_vec_env, assert_relabelled\n"
+        "import r2wrap.testing.plugin\n"
+        "venv = make_tagged_vec_env(2, backend='gymnasium')\n"
+        "try:\n    make_tagged_vec_env(2)\nexcept DependencyNotInstalled as e:\n    print('hint:', e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "hint:" in out and "pip install" in out

@@ -154,7 +154,7 @@ def _time_limit(env: gym.Env[Any, Any]) -> int | None:
     e: Any = env
     while e is not None:
         for name in ("_max_episode_steps", "max_episode_steps", "max_path_length"):
-            value = getattr(e, name, None) if name in vars(e) else None
+            value = getattr(e, "__dict__", {}).get(name)  # instance attributes only, never a property
             if isinstance(value, int | np.integer) and not isinstance(value, bool) and value > 0:
                 return int(value)
         spec = getattr(e, "spec", None)

@@ -98,40 +98,78 @@ def episode_timeline(env: Any, n_steps: int) -> list[tuple[int, EpisodeTruth]]:
     return out
 
 
+class _ReferenceSchedule:
+    """METHOD-NOTES' schedule, one episode at a time: b·(1−ζ), then a linear decay after a plateau."""
+
+    def __init__(self, bonus: float, window: int, adaptive: bool, decay: bool, patience: int, decay_episodes: int):
+        self.bonus, self.window, self.adaptive = bonus, window, adaptive
+        self.decay, self.patience, self.decay_episodes = decay, patience, decay_episodes
+        self.outcomes: list[bool] = []
+        self.best_rate, self.since_improvement = 0.0, 0
+        self.decay_start: int | None = None
+
+    def rate(self) -> float:
+        recent = self.outcomes[-self.window :]
+        return sum(recent) / len(recent) if recent else 0.0
+
+    def value(self) -> float:
+        factor = 1.0
+        if self.decay_start is not None:
+            factor = max(0.0, 1.0 - (len(self.outcomes) - self.decay_start) / self.decay_episodes)
+        return self.bonus * ((1.0 - self.rate()) if self.adaptive else 1.0) * factor
+
+    def record(self, success: bool) -> None:
+        self.outcomes.append(success)
+        # The plateau is judged once zeta spans a full window, and only after some success.
+        if not self.decay or self.decay_start is not None or len(self.outcomes) < self.window:
+            return
+        if self.rate() > self.best_rate:
+            self.best_rate, self.since_improvement = self.rate(), 0
+        elif self.best_rate > 0:
+            self.since_improvement += 1
+            if self.since_improvement >= self.patience:
+                self.decay_start = len(self.outcomes)
+
+
 def reference_bonuses(
-    env: Any, n_steps: int, *, bonus: float, window: int = 100, adaptive: bool = True, shared: bool = True
+    env: Any,
+    n_steps: int,
+    *,
+    bonus: float,
+    window: int = 100,
+    adaptive: bool = True,
+    shared: bool = True,
+    decay: bool = False,
+    patience: int = 100,
+    decay_episodes: int = 100,
 ) -> tuple[dict[tuple[int, int], float], float]:
     """The bonus each episode gets when it ends, frozen then, and the schedule's value after ``n_steps``.
 
-    ``value = bonus · (1 − ζ)`` (or ``bonus`` when not adaptive), ζ the success fraction of the
-    last ``window`` ended episodes (0 before any). Episodes ending in the same step all get the value
-    from before any of them is counted (``shared=True``: a batch step, SB3's callback), or each the
-    value after the ones of lower sub-env index (``shared=False``: one ``push`` per sub-env). The
-    decay is not modelled: use it with ``decay=False``.
+    ``value = bonus · (1 − ζ) · decay_factor`` (no (1 − ζ) when not adaptive), ζ the success
+    fraction of the last ``window`` ended episodes (0 before any); with ``decay`` the factor falls
+    linearly from 1 to 0 over ``decay_episodes`` episodes once ζ (over a full window, after some
+    success) has not improved for ``patience`` episodes. Episodes ending in the same step all get the
+    value from before any of them is counted (``shared=True``: a batch step, SB3's callback), or each
+    the value after the ones of lower sub-env index (``shared=False``: one ``push`` per sub-env).
 
     Example:
         >>> bonuses, now = reference_bonuses(TaggedEnv([1, None], max_episode_steps=2), 4, bonus=10.0, window=2)
         >>> bonuses, now
         ({(0, 0): 10.0, (0, 1): 0.0, (0, 2): 5.0}, 5.0)
     """
-    outcomes: list[bool] = []
+    schedule = _ReferenceSchedule(bonus, window, adaptive, decay, patience, decay_episodes)
     per_episode: dict[tuple[int, int], float] = {}
-
-    def value() -> float:
-        recent = outcomes[-window:]
-        rate = sum(recent) / len(recent) if recent else 0.0
-        return bonus * (1.0 - rate) if adaptive else bonus
-
     timeline = episode_timeline(env, n_steps)
     for step in sorted({t for t, _ in timeline}):
         ending = [truth for t, truth in timeline if t == step]
-        now = value()
+        now = schedule.value()
         for truth in ending:
             if not shared:
-                now = value()
+                now = schedule.value()
             per_episode[(truth.env_id, truth.episode)] = now if truth.success else 0.0
             if not shared:
-                outcomes.append(truth.success)
+                schedule.record(truth.success)
         if shared:
-            outcomes += [truth.success for truth in ending]
-    return per_episode, value()
+            for truth in ending:
+                schedule.record(truth.success)
+    return per_episode, schedule.value()
