@@ -32,3 +32,16 @@ def test_plugin_is_registered() -> None:
 
     (plugin,) = [e for e in entry_points(group="pytest11") if e.name == "r2wrap"]
     assert plugin.value == "r2wrap.testing.plugin"
+
+
+def test_readme_holds_the_example_verbatim() -> None:
+    import pytest
+
+    readme = (HERE.parent / "README.md").read_text(encoding="utf-8")
+    if "from r2wrap.testing import assert_relabelled, check_env" not in readme:
+        pytest.skip("the README has no testing section yet")
+    lines = (HERE / "test_readme_example.py").read_text(encoding="utf-8").splitlines()
+    example = "\n".join(
+        lines[1 : lines.index("# --- end of the README example. `MyEnv` stands for the reader's own env: ---")]
+    )
+    assert example.strip() in readme
