@@ -86,8 +86,9 @@ cases = {
 
 
 @FUZZ
-@given(**cases)
+@given(**cases, chunks=st.integers(1, 3))
 def test_r2_callback_against_reference(
+    chunks: int,
     env_patterns: list[list[int | None]],
     limit: int,
     n_steps: int,
@@ -105,7 +106,13 @@ def test_r2_callback_against_reference(
     bonus = frac * discounted_bound(horizon, GAMMA)
     model = sac(venv, rows, dict_obs)
     callback = R2Callback(horizon=horizon, bonus=bonus, mode=mode, adaptive=adaptive, window=window, **options(decay))
-    model.learn(n_steps * venv.num_envs, callback=callback)
+    # The run may come in several learn() calls (a chunked or resumed run): episodes run across them.
+    done = 0
+    for k in range(chunks):
+        steps = n_steps * (k + 1) // chunks - done
+        if steps:
+            model.learn(steps * venv.num_envs, callback=callback, reset_num_timesteps=k == 0)
+        done += steps
     # The callback freezes the bonus when the episode ends; same-step episodes share it.
     expected, _ = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, **options(decay))
     checked = assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=expected, mode=mode)
