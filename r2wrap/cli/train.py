@@ -1,0 +1,136 @@
+"""``r2wrap train``: train one method on one task and write a run folder."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from r2wrap.errors import InvalidParameterError
+
+HELP = "train a method (SAC, SAC-Demo, SAC-R², ...) on a task and write a run folder"
+
+EPILOG = """\
+examples:
+  r2wrap train metaworld/button-press-v3 --method r2 --demos r2wrap/metaworld-button-press-v3/expert-v0 --steps 4000
+  r2wrap train metaworld/reach-v3 --method sac --steps 20000 --set learning_rate=3e-4 --set net_arch=[256,256]
+  r2wrap train my_package.envs:MyEnv --method sac --env-option max_steps=200 --steps 10000
+  r2wrap train --resume runs/metaworld-reach-v3/r2-seed0-20260101-120000
+  r2wrap train --resume RUN_DIR --steps 40000          (extend a finished run)
+
+Options are merged in this order (later wins): the defaults, --config YAML, the flags, --set.
+--set KEY=VALUE takes a run option (eval_every, ...) or a learner setting (learning_rate,
+batch_size, gamma, net_arch, horizon, bonus, lambda_bc, ...; `hyper.KEY` to be explicit).
+"""
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``train`` sub-command."""
+    p = subparsers.add_parser(
+        "train", help=HELP, description=HELP, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("task", nargs="?", help="a task (metaworld/reach-v3), a Gymnasium id or a module:Class entry point")
+    p.add_argument("--method", help="sac, demo, fd, bc, sail, r2, stir2, bconly (default r2)")
+    p.add_argument("--demos", help="dataset id, e.g. r2wrap/metaworld-reach-v3/expert-v0 (see `r2wrap datasets list`)")
+    p.add_argument("--steps", type=int, help="environment steps (default 20000)")
+    p.add_argument("--seed", type=int, help="seed (default 0)")
+    p.add_argument("--config", metavar="YAML", help="a YAML file of options (the keys of config.yaml's `options`)")
+    p.add_argument("--eval-every", type=int, help="steps between evaluations (default 2500)")
+    p.add_argument("--eval-episodes", type=int, help="episodes per evaluation (default 50)")
+    p.add_argument("--eval-seed", type=int, help="seed of the eval env (default seed + 1000000)")
+    p.add_argument("--checkpoint-every", type=int, help="steps between checkpoints (default 5000; 0: only at the end)")
+    p.add_argument("--run-dir", metavar="DIR", help="the run folder (default runs/<task>/<method>-seed<seed>-<time>)")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint")
+    p.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set an option or learner setting (repeatable; VALUE is YAML)",
+    )
+    p.add_argument(
+        "--env-option",
+        dest="env_sets",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an option for the env maker (repeatable)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+    return p
+
+
+_FLAGS = ("method", "demos", "steps", "seed", "eval_every", "eval_episodes", "eval_seed", "checkpoint_every", "run_dir")
+
+
+def build_config(args: argparse.Namespace) -> Any:
+    """The :class:`~r2wrap.training.TrainConfig` the command line asks for (not for ``--resume``)."""
+    from r2wrap.training.config import TrainConfig, load_yaml, parse_assignment
+
+    values: dict[str, Any] = load_yaml(args.config) if args.config else {}
+    if "options" in values and isinstance(values["options"], dict):  # a run's config.yaml
+        values = dict(values["options"])
+        values.pop("run_dir", None)
+    values["hyper"] = dict(values.get("hyper") or {})
+    values["env_options"] = dict(values.get("env_options") or {})
+    if args.task is not None:
+        values["task"] = args.task
+    for name in _FLAGS:
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
+    fields = set(TrainConfig.field_names()) - {"hyper", "env_options", "task"}
+    for text in args.sets:
+        key, value = parse_assignment(text)
+        if key.startswith("hyper."):
+            values["hyper"][key.removeprefix("hyper.")] = value
+        elif key.startswith(("env_options.", "env.")):
+            values["env_options"][key.partition(".")[2]] = value
+        elif key in fields:
+            values[key] = value
+        else:
+            values["hyper"][key] = value
+    for text in args.env_sets:
+        key, value = parse_assignment(text)
+        values["env_options"][key] = value
+    if args.no_progress:
+        values["progress"] = False
+    if "task" not in values:
+        raise InvalidParameterError("name a TASK (e.g. metaworld/reach-v3), or --resume RUN_DIR")
+    return TrainConfig.from_dict(values)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``r2wrap train``."""
+    from r2wrap.training.trainer import resume_config, train
+
+    if args.resume:
+        given = {name: getattr(args, name) for name in _FLAGS if name not in ("run_dir",)}
+        if args.task is not None:
+            given["task"] = args.task
+        if args.config or args.sets or args.env_sets:
+            raise InvalidParameterError("--resume takes the run's own settings: drop --config/--set/--env-option")
+        if args.run_dir is not None:
+            raise InvalidParameterError("--resume RUN_DIR names the run folder: drop --run-dir")
+        cfg = resume_config(args.resume, **given)
+        if args.no_progress:
+            cfg = cfg.replace(progress=False)
+        result = train(cfg, resume=True, echo=print)
+    else:
+        cfg = build_config(args)
+        result = train(cfg, echo=print)
+    run_folder, last = result.run, result.history[-1]
+    print(f"run folder:  {run_folder.path}")
+    print(f"  curve:       {run_folder.curve_csv}")
+    print(f"  plot:        {run_folder.curve_png}")
+    print(f"  summary:     {run_folder.summary_json}")
+    print(f"  tensorboard: {run_folder.tensorboard}   (tensorboard --logdir {run_folder.tensorboard})")
+    print(f"  model:       {run_folder.model_zip}")
+    if result.checkpoints:
+        print(f"  checkpoint:  {result.checkpoints[-1]}   (resume: r2wrap train --resume {run_folder.path})")
+    print(
+        f"final success rate: {last['success_rate']:.2f} ({last['successes']}/{last['episodes']} episodes, "
+        f"95% CI {last['ci_low']:.2f}-{last['ci_high']:.2f}) at step {last['step']}; "
+        f"wall time {result.summary['wall_time_s']:.0f} s"
+    )
+    return 0

@@ -1,0 +1,209 @@
+"""Every option of a training run, with its default, from YAML and the command line."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from r2wrap._deps import require
+from r2wrap.errors import InvalidParameterError
+
+__all__ = ["EVAL_SEED_OFFSET", "TrainConfig", "load_yaml", "parse_assignment"]
+
+#: Eval envs are seeded ``seed + EVAL_SEED_OFFSET`` unless ``eval_seed`` says otherwise, so the
+#: evaluation goals never coincide with the training env's.
+EVAL_SEED_OFFSET = 1_000_000
+
+
+@dataclass
+class TrainConfig:
+    """One training run: the task, the method and its settings, how to evaluate and checkpoint.
+
+    Note:
+        ``hyper`` holds overrides of :func:`r2wrap.baselines.defaults` (the authors' settings:
+        [64, 64] nets, γ 0.95, batch 64, buffer 100k, τ 0.005, α auto, 1000 steps before learning,
+        L = 5, b at the bound of eq. (1)); the resolved settings are written to the run folder's
+        ``config.yaml``. Evaluation is deterministic (the policy's mean action) on a separate env
+        seeded ``eval_seed`` (default ``seed + 1_000_000``) and rebuilt for every evaluation, so
+        every evaluation sees the same ``eval_episodes`` goals and costs the training run no RNG
+        draw. Checkpoints are taken at the first episode boundary at or after every
+        ``checkpoint_every`` steps.
+
+    Example:
+        >>> cfg = TrainConfig("metaworld/reach-v3", method="r2", steps=1000)
+        >>> cfg.eval_episodes, cfg.resolved_eval_seed
+        (50, 1000000)
+        >>> TrainConfig.from_dict({"task": "metaworld/reach-v3", "stpes": 10})
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: unknown option(s) ['stpes']; valid: task, method, ...
+        >>> TrainConfig("metaworld/reach-v3", eval_episodes=0)
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: `eval_episodes` should be an integer >= 1. Received 0
+
+    Raises:
+        InvalidParameterError: an unknown option, or a value of the wrong type or range.
+    """
+
+    task: str
+    """A name of :data:`r2wrap.tasks.TASKS`, a Gymnasium id, or a ``module:Class`` entry point."""
+    method: str = "r2"
+    """One of :data:`r2wrap.baselines.METHODS`."""
+    demos: str | None = None
+    """A dataset id for :func:`r2wrap.datasets.load` (None: no demonstrations)."""
+    steps: int = 20_000
+    """Environment steps to train for (BC updates for ``bconly``)."""
+    seed: int = 0
+    """Seeds the learner, the training env and (offset) the eval env."""
+    eval_every: int = 2_500
+    """Evaluate every this many steps (and at step 0 and at the end)."""
+    eval_episodes: int = 50
+    """Episodes per evaluation; with fewer than 50, .90 and .95 cannot be told apart."""
+    eval_seed: int | None = None
+    """Seed of the eval env (None: ``seed + 1_000_000``)."""
+    checkpoint_every: int = 5_000
+    """Checkpoint every this many steps (0: only at the end)."""
+    run_dir: str | None = None
+    """The run folder (None: ``runs/<task>/<method>-seed<seed>-<time>``)."""
+    hyper: dict[str, Any] = field(default_factory=dict)
+    """Overrides of the method's defaults (SB3 SAC kwargs and the method's weights)."""
+    env_options: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments for :func:`r2wrap.tasks.make_env` (or the user's env)."""
+    progress: bool = True
+    """Show a progress bar."""
+    threads: int = 1
+    """Torch CPU threads (small nets run fastest on one; 0: torch's default)."""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    # ------------------------------------------------------------------ validation
+    def validate(self) -> None:
+        """Check types and ranges of every field (the registry checks names, at run time)."""
+        if not isinstance(self.task, str) or not self.task:
+            raise InvalidParameterError(f"`task` should be a non-empty string. Received {self.task!r}")
+        if not isinstance(self.method, str):
+            raise InvalidParameterError(f"`method` should be a string. Received {self.method!r}")
+        if self.demos is not None and (not isinstance(self.demos, str) or not self.demos):
+            raise InvalidParameterError(f"`demos` should be a dataset id or None. Received {self.demos!r}")
+        _int("steps", self.steps, 1)
+        _int("seed", self.seed, 0)
+        _int("eval_every", self.eval_every, 1)
+        _int("eval_episodes", self.eval_episodes, 1)
+        _int("checkpoint_every", self.checkpoint_every, 0)
+        _int("threads", self.threads, 0)
+        if self.eval_seed is not None:
+            _int("eval_seed", self.eval_seed, 0)
+        if self.run_dir is not None and not isinstance(self.run_dir, str | Path):
+            raise InvalidParameterError(f"`run_dir` should be a path. Received {self.run_dir!r}")
+        for name in ("hyper", "env_options"):
+            value = getattr(self, name)
+            if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
+                raise InvalidParameterError(f"`{name}` should be a mapping of names to values. Received {value!r}")
+        if not isinstance(self.progress, bool):
+            raise InvalidParameterError(f"`progress` should be true or false. Received {self.progress!r}")
+
+    @property
+    def resolved_eval_seed(self) -> int:
+        """The eval env's seed."""
+        return self.seed + EVAL_SEED_OFFSET if self.eval_seed is None else self.eval_seed
+
+    # ------------------------------------------------------------------ (de)serialization
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """The option names, in order."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> TrainConfig:
+        """Build a config from a mapping (a YAML file's contents), refusing unknown keys."""
+        if not isinstance(values, Mapping):
+            raise InvalidParameterError(f"a config should be a mapping of options. Received {type(values).__name__}")
+        unknown = sorted(set(values) - set(cls.field_names()))
+        if unknown:
+            raise InvalidParameterError(f"unknown option(s) {unknown}; valid: {', '.join(cls.field_names())}")
+        if "task" not in values:
+            raise InvalidParameterError("the config names no `task`")
+        vals = copy.deepcopy(dict(values))
+        for name in ("hyper", "env_options"):
+            if vals.get(name) is None:
+                vals[name] = {}
+        return cls(**vals)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as plain values (what ``config.yaml`` holds)."""
+        out = dataclasses.asdict(self)
+        if out["run_dir"] is not None:
+            out["run_dir"] = str(out["run_dir"])
+        return out
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        """A copy with some options changed (validated)."""
+        return TrainConfig.from_dict({**self.to_dict(), **changes})
+
+
+def _int(name: str, value: object, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InvalidParameterError(f"`{name}` should be an integer >= {minimum}. Received {value!r}")
+    return value
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML config file into a dict (an empty file gives ``{}``).
+
+    Raises:
+        InvalidParameterError: the file is missing, unreadable, not YAML or not a mapping.
+    """
+    yaml = require("yaml")
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise InvalidParameterError(f"cannot read config file {str(p)!r}: {exc.strerror or exc}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InvalidParameterError(f"config file {str(p)!r} is not valid YAML: {first}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise InvalidParameterError(
+            f"config file {str(p)!r} should hold a mapping of options. Received {type(data).__name__}"
+        )
+    return data
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE`` and read VALUE as YAML (``1e-3``, ``[32, 32]``, ``true``, ``null``).
+
+    Example:
+        >>> parse_assignment("learning_rate=0.001"), parse_assignment("net_arch=[32, 32]")
+        (('learning_rate', 0.001), ('net_arch', [32, 32]))
+        >>> parse_assignment("hyper.mode=replace")
+        ('hyper.mode', 'replace')
+
+    Raises:
+        InvalidParameterError: no ``=``, an empty key, or a value that is not YAML.
+    """
+    yaml = require("yaml")
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise InvalidParameterError(f"`--set` should be KEY=VALUE. Received {text!r}")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError:
+        raise InvalidParameterError(f"`--set {key}`: the value {raw!r} is not valid YAML") from None
+    # YAML 1.1 reads 1e-3 as a string; a number is what anyone means
+    if isinstance(value, str):
+        try:
+            value = float(value) if any(c in value.lower() for c in ".e") else int(value)
+        except ValueError:
+            pass
+    return key, value

@@ -1,0 +1,192 @@
+"""``r2wrap train`` end to end on tiny budgets, and its one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from r2wrap.cli.main import main
+
+TINY = [
+    "--set",
+    "learning_starts=50",
+    "--set",
+    "net_arch=[8,8]",
+    "--set",
+    "batch_size=16",
+    "--set",
+    "buffer_size=1000",
+    "--no-progress",
+]
+TAGGED = ["r2wrap.testing.envs:TaggedEnv", "--env-option", "success_at=[3,null]"]
+
+
+def _train(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(["train", *argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _rows(path: Path) -> list[dict[str, Any]]:
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_tiny_run_writes_the_whole_run_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "run"
+    code, out, _ = _train(
+        [
+            *TAGGED,
+            "--method",
+            "sac",
+            "--steps",
+            "240",
+            "--eval-every",
+            "100",
+            "--eval-episodes",
+            "4",
+            "--checkpoint-every",
+            "100",
+            "--run-dir",
+            str(run),
+            *TINY,
+        ],
+        capsys,
+    )
+    assert code == 0
+    assert f"run folder:  {run}" in out and "final success rate: 0.50 (2/4 episodes" in out
+    rows = _rows(run / "curve.csv")
+    assert [r["step"] for r in rows] == ["0", "100", "200", "240"]
+    assert {r["episodes"] for r in rows} == {"4"} and {r["success_rate"] for r in rows} == {"0.5"}
+    assert (run / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["final_success_rate"] == 0.5 and summary["complete"] and summary["evaluations"] == 4
+    assert summary["method"] == "sac" and summary["num_timesteps"] == 240
+    config = (run / "config.yaml").read_text()
+    assert "resolved_hyper:" in config and "learning_starts: 50" in config and "gamma: 0.95" in config
+    assert list((run / "tensorboard").rglob("events.out.tfevents.*"))
+    assert (run / "model.zip").is_file()
+    assert (run / "checkpoints" / "LATEST").read_text().strip() == "step-000000240"
+
+
+def test_metaworld_r2_with_the_shipped_demos(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("metaworld")
+    run = tmp_path / "mw"
+    code, out, _ = _train(
+        [
+            "metaworld/reach-v3",
+            "--method",
+            "r2",
+            "--demos",
+            "r2wrap/metaworld-reach-v3/expert-v0",
+            "--steps",
+            "200",
+            "--eval-every",
+            "200",
+            "--eval-episodes",
+            "2",
+            "--run-dir",
+            str(run),
+            "--set",
+            "learning_starts=100",
+            "--set",
+            "net_arch=[16,16]",
+            "--set",
+            "buffer_size=20000",
+            "--no-progress",
+        ],
+        capsys,
+    )
+    assert code == 0 and "final success rate" in out
+    rows = _rows(run / "curve.csv")
+    assert [r["step"] for r in rows] == ["0", "200"]
+    assert float(rows[0]["bonus"]) == pytest.approx(17.1, abs=0.01)  # b at the bound for R=100, L=5, γ=0.95
+    assert rows[0]["zeta"] == "0.0"
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["metaworld/reech-v3"], "unknown task 'metaworld/reech-v3'; closest: metaworld/reach-v3"),
+        (["nosuchmodule:Env"], "cannot load the env entry point 'nosuchmodule:Env'"),
+        (["metaworld/reach-v3", "--method", "ddpg"], "unknown method 'ddpg'; valid: sac, demo, fd, bc, sail, r2"),
+        (["metaworld/reach-v3", "--demos", "r2wrap/nope/expert-v0"], "unknown dataset 'r2wrap/nope/expert-v0'; valid:"),
+        (["metaworld/reach-v3", "--eval-episodes", "0"], "`eval_episodes` should be an integer >= 1. Received 0"),
+        (["metaworld/reach-v3", "--set", "lerning_rate=1"], "does not know: ['lerning_rate']. Valid keys:"),
+        (["metaworld/reach-v3", "--set", "stpes"], "`--set` should be KEY=VALUE"),
+        ([], "name a TASK"),
+    ],
+)
+def test_bad_input_is_one_line_and_leaves_nothing(
+    argv: list[str], expected: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _train([*argv, "--steps", "10", "--no-progress"], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and expected in err, err
+    assert not (tmp_path / "runs").exists()
+
+
+def test_unwritable_run_dir_fails_before_training(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    code, _, err = _train([*TAGGED, "--method", "sac", "--run-dir", str(blocker / "run"), *TINY], capsys)
+    assert code == 2 and "is not writable" in err and "--run-dir" in err
+    if os.geteuid() != 0:  # root writes anywhere
+        ro = tmp_path / "ro"
+        ro.mkdir(mode=0o500)
+        code, _, err = _train([*TAGGED, "--method", "sac", "--run-dir", str(ro / "run"), *TINY], capsys)
+        assert code == 2 and "is not writable" in err
+
+
+def test_full_disk_fails_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from r2wrap.training import run as run_module
+
+    real = shutil.disk_usage
+    monkeypatch.setattr(run_module.shutil, "disk_usage", lambda p: real(p)._replace(free=5 * 2**20))
+    import stable_baselines3
+
+    def no_training(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError("training started")
+
+    monkeypatch.setattr(stable_baselines3.SAC, "learn", no_training)
+    code, _, err = _train(
+        [
+            *TAGGED,
+            "--method",
+            "sac",
+            "--run-dir",
+            str(tmp_path / "run"),
+            "--set",
+            "buffer_size=1000000",
+            "--no-progress",
+        ],
+        capsys,
+    )
+    assert code == 2 and "not enough free space" in err and "5 MiB free" in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_resume_refuses_changed_settings(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "run"
+    args = [*TAGGED, "--method", "sac", "--steps", "60", "--eval-every", "30", "--eval-episodes", "2"]
+    assert _train([*args, "--run-dir", str(run), *TINY], capsys)[0] == 0
+    code, _, err = _train(["--resume", str(run), "--method", "r2"], capsys)
+    assert code == 2 and "cannot change: ['method']" in err
+    code, _, err = _train(["--resume", str(run), "--set", "gamma=0.9"], capsys)
+    assert code == 2 and "drop --config/--set" in err
+    # extending a finished run: same layout as if it had been asked for from the start
+    code, out, _ = _train(["--resume", str(run), "--steps", "90", "--no-progress"], capsys)
+    assert code == 0 and "resumed" in out
+    assert [r["step"] for r in _rows(run / "curve.csv")] == ["0", "30", "60", "90"]
+    assert json.loads((run / "summary.json").read_text())["sessions"] == 2
