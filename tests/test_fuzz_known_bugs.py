@@ -134,3 +134,21 @@ def test_to_transitions_then_add_demonstrations_gives_one_bonus() -> None:
     buf = _plain_buffer()
     add_demonstrations(buf, to_transitions([episode], horizon=5), horizon=5)
     assert buf.rewards[:3, 0].tolist() == [20.0, 20.0, 100.0]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=ValueError,
+    reason="RewardRelabelWrapper puts the episode's relabelled rewards in info['r2']['rewards'] as an ndarray of "
+    "the episode's length; gymnasium's vector envs stack info arrays assuming one shape per key, so "
+    "SyncVectorEnv.step raises ValueError ('could not broadcast input array from shape (2,) into shape (3,)') "
+    "when two sub-envs end episodes of different lengths in the same step (r2wrap/wrapper.py, _report)",
+)
+def test_wrapper_info_survives_gymnasium_vector_env() -> None:
+    # Step 3 ends sub-env 0's 3-step episode and sub-env 1's 2-step one (after a 1-step episode).
+    venv = make_tagged_vec_env(
+        2, patterns=[3, [1, 2]], max_episode_steps=5, backend="gymnasium", autoreset_mode="SameStep"
+    )
+    venv.reset(seed=0)
+    for _ in range(3):
+        venv.step(venv.action_space.sample())

@@ -250,3 +250,42 @@ def test_testing_tools_work_without_sb3() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "hint:" in out and "pip install" in out
+
+
+@pytest.mark.parametrize("autoreset_mode", ["SameStep", "NextStep"])
+def test_episode_relabeler_on_a_gymnasium_vector_env(autoreset_mode: str) -> None:
+    """A learner of one's own on ``SyncVectorEnv``: push each real transition, check every episode."""
+    # r2=False: RewardRelabelWrapper's info["r2"] breaks SyncVectorEnv (tests/test_fuzz_known_bugs.py);
+    # the bare tagged env in R² form instead: reward 1 on success, which ends the episode.
+    venv = make_tagged_vec_env(
+        3,
+        patterns=[[2, None], 3, None],
+        max_episode_steps=4,
+        backend="gymnasium",
+        autoreset_mode=autoreset_mode,
+        r2=False,
+        terminate_on_success=True,
+    )
+    rl = EpisodeRelabeler(3, horizon=2, bonus=0.5, adaptive=False, decay=False, success_reward=1.0)
+    obs, _ = venv.reset(seed=0)
+    skip = np.zeros(3, dtype=bool)  # NextStep: the step after an end only resets that sub-env
+    for _ in range(20):
+        next_obs, rewards, terminated, truncated, infos = venv.step(venv.action_space.sample())
+        if autoreset_mode == "SameStep" and "final_info" in infos:  # the ended sub-envs' infos are there
+            success = np.where(terminated | truncated, infos["final_info"].get("success", False), infos["success"])
+        else:
+            success = infos["success"]
+        for i in np.flatnonzero(~skip):
+            rl.push(
+                int(i),
+                reward=float(rewards[i]),
+                terminated=bool(terminated[i]),
+                truncated=bool(truncated[i]),
+                success=bool(success[i]),
+                obs=obs[i],
+            )
+        skip = (terminated | truncated) if autoreset_mode == "NextStep" else np.zeros(3, dtype=bool)
+        obs = next_obs
+    checked = assert_relabelled(rl.pop(), env=venv, horizon=2, bonus=0.5, success_reward=1.0)
+    assert checked.successful >= 5 and checked.episodes > checked.successful
+    venv.close()
