@@ -4,7 +4,8 @@ The shrunk examples come from tests/test_fuzz_sb3.py and tests/test_fuzz_bad_inp
 same-step stale bonus in R2ReplayBuffer, an episode across two learn() calls losing its bonus in
 R2Callback, add_demonstrations not checking eq. (1) or R, numpy scalars refused, gamma unchecked
 (all fixed). Open: a Transitions relabelled by to_transitions gets the bonus again in add_demonstrations
-(from tests/test_fuzz_datasets.py). A strict xfail turns into a failure once its bug is fixed: then drop
+(from tests/test_fuzz_datasets.py); RewardRelabelWrapper's info["r2"] breaks gymnasium's SyncVectorEnv
+(from tests/test_testing_relabelled.py). A strict xfail turns into a failure once its bug is fixed: then drop
 its marker.
 """
 
