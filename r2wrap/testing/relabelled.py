@@ -22,6 +22,7 @@ __all__ = ["Checked", "RelabelAssertionError", "assert_relabelled"]
 
 BonusSpec = float | Mapping[tuple[int, int], float] | Callable[[int, int], float]
 _SHOWN = 10  # mismatches spelled out in the failure message
+_NUMBER = (int, float, np.integer, np.floating)
 
 
 class RelabelAssertionError(AssertionError):
@@ -170,7 +171,7 @@ def _bonus_of(bonus: BonusSpec) -> Callable[[int, int], float]:
             return float(table[(env_id, episode)])
 
         return lookup
-    if isinstance(bonus, bool) or not isinstance(bonus, int | float) or not np.isfinite(bonus) or bonus < 0:
+    if isinstance(bonus, bool) or not isinstance(bonus, _NUMBER) or not np.isfinite(bonus) or bonus < 0:
         raise InvalidParameterError(
             f"`bonus` should be a finite number >= 0, a mapping or a function. Received {bonus!r}"
         )
@@ -263,7 +264,7 @@ def assert_relabelled(
         raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
     if mode not in ("add", "replace"):
         raise InvalidParameterError(f"`mode` should be one of ('add', 'replace'). Received {mode!r}")
-    if isinstance(success_reward, bool) or not isinstance(success_reward, int | float) or not success_reward > 0:
+    if isinstance(success_reward, bool) or not isinstance(success_reward, _NUMBER) or not success_reward > 0:
         raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
     if not np.isfinite(success_reward):
         raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
