@@ -26,6 +26,8 @@ class Transitions:
         steps_to_end: (N,) int, distance to the final transition of the episode (0 there).
         success: (N,) bool, whether the episode the transition belongs to ended in success.
         is_demo: (N,) bool.
+        raw_rewards: (N,) the rewards before any R² label, when ``rewards`` holds labels (None: the
+            rewards are raw). Consumers that label again (``add_demonstrations``) start from these.
     """
 
     observations: NDArray[np.floating]
@@ -37,15 +39,21 @@ class Transitions:
     steps_to_end: NDArray[np.int64]
     success: NDArray[np.bool_]
     is_demo: NDArray[np.bool_]
+    raw_rewards: NDArray[np.floating] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.rewards)
         for f in fields(self):
             arr = getattr(self, f.name)
-            if len(arr) != n:
+            if arr is not None and len(arr) != n:
                 raise InvalidParameterError(
                     f"`{f.name}` should have {n} entries like `rewards`. Received shape {np.shape(arr)}"
                 )
+
+    @property
+    def unlabelled_rewards(self) -> NDArray[np.floating]:
+        """The rewards without R² labels: ``raw_rewards`` when set, else ``rewards``."""
+        return self.rewards if self.raw_rewards is None else self.raw_rewards
 
     def __len__(self) -> int:
         return len(self.rewards)

@@ -32,7 +32,7 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         truncation is never a success. Each step's info gets ``env_reward`` (the env's own reward)
         and ``is_success`` (read by SB3's ``rollout/success_rate``); the step that ends an episode
         gets ``info["r2"]`` with ``success``, ``length``, ``bonus``, ``rewards`` (the episode's
-        rewards relabelled) and ``success_rate`` (ζ).
+        rewards relabelled, a tuple) and ``success_rate`` (ζ).
 
         **Who owns ζ.** The wrapper never changes what the learner stores: relabelling happens
         learner-side (:class:`r2wrap.sb3.R2Callback`, :class:`r2wrap.sb3.R2ReplayBuffer` or
@@ -51,7 +51,7 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         >>> for _ in range(3):
         ...     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         >>> reward, terminated, info["r2"]["rewards"]
-        (100.0, True, array([ 10.,  10., 100.]))
+        (100.0, True, (10.0, 10.0, 100.0))
 
     Args:
         env: the env to wrap.
@@ -156,7 +156,9 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
             "success": success,
             "length": int(rewards.size),
             "bonus": bonus,
-            "rewards": relabel_rewards(rewards, success, self.horizon, bonus, mode=self.mode),
+            # a tuple, not an array: episodes differ in length, and gymnasium's vector envs stack
+            # array infos as if they had one shape (they keep other objects in an object array)
+            "rewards": tuple(relabel_rewards(rewards, success, self.horizon, bonus, mode=self.mode).tolist()),
             "success_rate": self.schedule.success_rate,
         }
         if self.owns_schedule:

@@ -1,12 +1,11 @@
-"""Regression tests for bugs the fuzz and bad-input suites found; the ones still open are strict xfails.
+"""Regression tests for bugs the fuzz and bad-input suites found (all fixed).
 
 The shrunk examples come from tests/test_fuzz_sb3.py and tests/test_fuzz_bad_input.py: a
 same-step stale bonus in R2ReplayBuffer, an episode across two learn() calls losing its bonus in
 R2Callback, add_demonstrations not checking eq. (1) or R, numpy scalars refused, gamma unchecked
-(all fixed). Open: a Transitions relabelled by to_transitions gets the bonus again in add_demonstrations
-(from tests/test_fuzz_datasets.py); RewardRelabelWrapper's info["r2"] breaks gymnasium's SyncVectorEnv
-(from tests/test_testing_relabelled.py). A strict xfail turns into a failure once its bug is fixed: then drop
-its marker.
+a Transitions relabelled by to_transitions labelled again by add_demonstrations (from
+tests/test_fuzz_datasets.py), RewardRelabelWrapper's info["r2"] breaking gymnasium's SyncVectorEnv (from
+tests/test_testing_relabelled.py). All fixed.
 """
 
 from __future__ import annotations
@@ -116,13 +115,6 @@ def test_r2_callback_validates_bonus_at_construction() -> None:
         R2Callback(bonus=-1.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="add_demonstrations relabels a Transitions it is given even when to_transitions already did: with both "
-    "defaults (bonus=None, the bound b=20 for R=100, L=5) the non-final steps get 2b=40, above eq. (1); "
-    "nothing in Transitions says whether it is labelled (r2wrap/sb3/demos.py, r2wrap/datasets/convert.py)",
-)
 def test_to_transitions_then_add_demonstrations_gives_one_bonus() -> None:
     from r2wrap.datasets import to_transitions
 
@@ -137,14 +129,6 @@ def test_to_transitions_then_add_demonstrations_gives_one_bonus() -> None:
     assert buf.rewards[:3, 0].tolist() == [20.0, 20.0, 100.0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="RewardRelabelWrapper puts the episode's relabelled rewards in info['r2']['rewards'] as an ndarray of "
-    "the episode's length; gymnasium's vector envs stack info arrays assuming one shape per key, so "
-    "SyncVectorEnv.step raises ValueError ('could not broadcast input array from shape (2,) into shape (3,)') "
-    "when two sub-envs end episodes of different lengths in the same step (r2wrap/wrapper.py, _report)",
-)
 def test_wrapper_info_survives_gymnasium_vector_env() -> None:
     # Step 3 ends sub-env 0's 3-step episode and sub-env 1's 2-step one (after a 1-step episode).
     venv = make_tagged_vec_env(

@@ -130,4 +130,5 @@ def to_transitions(
         steps_to_end=steps_to_end(lengths),
         success=np.repeat(success, lengths),
         is_demo=np.ones(total, dtype=bool),
+        raw_rewards=None if b == 0 else arrays["rew"],
     )

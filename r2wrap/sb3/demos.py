@@ -121,7 +121,7 @@ def add_demonstrations(
     m = validate_mode(mode)
     t = as_transitions(demos)
     _check_spaces(buffer, t)
-    raw = np.asarray(t.rewards, dtype=np.float32)
+    raw = np.asarray(t.unlabelled_rewards, dtype=np.float32)  # labels already in `t` are not added twice
     bad = np.flatnonzero(~np.isfinite(raw))
     if bad.size:
         raise InvalidParameterError(
