@@ -152,9 +152,9 @@ class RunFolder:
         """Write ``summary.json``."""
         atomic_write_text(self.summary_json, json.dumps(_plain(summary), indent=2) + "\n")
 
-    def write_plot(self, history: Sequence[Mapping[str, Any]], title: str, smooth: int = 3) -> None:
+    def write_plot(self, history: Sequence[Mapping[str, Any]], title: str, label: str = "", smooth: int = 3) -> None:
         """Write ``curve.png``: each evaluation with its 95 % interval, and the running mean."""
-        plot_curves(self.curve_png, [history], [title], title=title, smooth=smooth)
+        plot_curves(self.curve_png, [history], [label or "success"], title=title, smooth=smooth)
 
 
 def plot_curves(

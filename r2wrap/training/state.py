@@ -180,3 +180,7 @@ def _reset_env(model: Any, state: dict[str, Any]) -> None:
         )
         model._last_obs = obs
         model._last_episode_starts = np.ones((venv.num_envs,), dtype=bool)
+        buf: Any = getattr(model, "replay_buffer", None)
+        if hasattr(buf, "episode_start") and hasattr(buf, "rows_written"):
+            # the interrupted episode ends here unfinished: R² must not join it to the next one
+            buf.episode_start[:] = buf.rows_written

@@ -342,5 +342,5 @@ def _run(
     summary = _summary(cfg, history, run, elapsed, sessions, int(model.num_timesteps))
     run.write_curve(history)
     run.write_summary(summary)
-    run.write_plot(history, title=f"{cfg.method} on {cfg.task} (seed {cfg.seed})")
+    run.write_plot(history, title=f"{cfg.method} on {cfg.task} (seed {cfg.seed})", label=cfg.method)
     return TrainResult(run, history, summary, resumed_from=checkpoint, checkpoints=checkpoints.written)
