@@ -190,3 +190,16 @@ def test_resume_refuses_changed_settings(tmp_path: Path, capsys: pytest.CaptureF
     assert code == 0 and "resumed" in out
     assert [r["step"] for r in _rows(run / "curve.csv")] == ["0", "30", "60", "90"]
     assert json.loads((run / "summary.json").read_text())["sessions"] == 2
+
+
+def test_ctrl_c_says_how_to_resume(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import stable_baselines3
+
+    def interrupted(*args: Any, **kwargs: Any) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(stable_baselines3.SAC, "learn", interrupted)
+    code, _, err = _train([*TAGGED, "--method", "sac", "--run-dir", str(tmp_path / "run"), *TINY], capsys)
+    assert code == 130 and f"r2wrap train --resume {tmp_path / 'run'}" in err

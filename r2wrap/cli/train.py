@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from r2wrap.errors import InvalidParameterError
@@ -115,10 +116,14 @@ def run(args: argparse.Namespace) -> int:
         cfg = resume_config(args.resume, **given)
         if args.no_progress:
             cfg = cfg.replace(progress=False)
-        result = train(cfg, resume=True, echo=print)
     else:
         cfg = build_config(args)
-        result = train(cfg, echo=print)
+    try:
+        result = train(cfg, resume=bool(args.resume), echo=print)
+    except KeyboardInterrupt:
+        where = cfg.run_dir or "RUN_DIR (the run folder printed above)"
+        print(f"\ninterrupted; continue from the last checkpoint with: r2wrap train --resume {where}", file=sys.stderr)
+        return 130
     run_folder, last = result.run, result.history[-1]
     print(f"run folder:  {run_folder.path}")
     print(f"  curve:       {run_folder.curve_csv}")

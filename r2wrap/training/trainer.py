@@ -241,12 +241,19 @@ def train(config: TrainConfig, *, resume: bool = False, echo: Callable[[str], No
             raise InvalidParameterError(f"nothing to resume: {str(run.path)!r} holds no complete checkpoint")
     created = not run.path.exists()
     run.prepare()
+    echo(f"run folder: {run.path}")
+    torch = require("torch")
+    threads = torch.get_num_threads()
     try:
+        if config.threads:
+            torch.set_num_threads(config.threads)
         return _run(config.replace(run_dir=str(run.path)), reg, make, run, checkpoint, echo)
     except BaseException:
         if created and not resume and latest_checkpoint(run.checkpoints) is None and not run.curve_csv.exists():
             _remove_empty_run(run.path, keep=None if config.run_dir else Path("runs"))
         raise
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _remove_empty_run(path: Path, keep: Path | None) -> None:
@@ -271,8 +278,6 @@ def _run(
     checkpoint: Path | None,
     echo: Callable[[str], None],
 ) -> TrainResult:
-    if cfg.threads:
-        require("torch").set_num_threads(cfg.threads)
     demos = _load_demos(cfg.demos)
     env = ResetSnapshot(make(cfg.seed))
     model, method_callbacks = reg.build(
