@@ -205,6 +205,7 @@ def _summary(
         "mean_success_last_3": float(np.mean(rates[-3:])) if rates else None,
         "best_success_rate": max(rates) if rates else None,
         "wall_time_s": round(elapsed, 1),
+        "eval_time_s": round(sum(float(r.get("eval_seconds", 0.0)) for r in history), 1),
         "env_steps_per_s": round(num_timesteps / elapsed, 1) if elapsed > 0 else None,
         "sessions": sessions,
         "run_dir": str(run.path),
