@@ -29,9 +29,10 @@ def _hyper(method: str) -> dict:
     return {k: v for k, v in TINY.items() if k in keys}
 
 
-@pytest.mark.parametrize("n_envs", [1, 2])
 @pytest.mark.parametrize("method", METHODS)
-def test_each_method_trains_saves_and_loads(method: str, n_envs: int, tmp_path) -> None:
+def test_each_method_trains_saves_and_loads_with_two_envs(method: str, tmp_path) -> None:
+    """n_envs = 2 here; tests/test_baselines_metaworld.py runs every method with one env."""
+    n_envs = 2
     env = _env(n_envs)
     demos = None if method == "sac" else toy_demos(episodes=4, length=5)
     model, callbacks = build(method, env, demos=demos, seed=0, hyper=_hyper(method))
@@ -128,3 +129,15 @@ def test_demos_needed_and_shapes_checked() -> None:
         build("demo", _env(), demos=toy_demos(obs_dim=5), seed=0, hyper={})
     with pytest.warns(UserWarning, match="ignored"):
         build("sac", _env(), demos=toy_demos(), seed=0, hyper={"net_arch": [8]})
+
+
+def test_labelled_demos_are_written_from_their_raw_rewards() -> None:
+    """Transitions that already carry R² labels (raw_rewards set) are not labelled twice, nor kept by demo."""
+    from dataclasses import replace
+
+    raw = toy_demos(2, 6)
+    labelled = replace(raw, rewards=np.where(raw.steps_to_end >= 1, 17.1, raw.rewards), raw_rewards=raw.rewards)
+    for method in ("demo", "r2"):
+        a, _ = build(method, _env(), demos=raw, seed=0, hyper={"net_arch": [8]})
+        b, _ = build(method, _env(), demos=labelled, seed=0, hyper={"net_arch": [8]})
+        np.testing.assert_array_equal(a.replay_buffer.rewards[:12], b.replay_buffer.rewards[:12])

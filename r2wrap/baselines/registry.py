@@ -194,9 +194,11 @@ def build(
     """Build a comparison learner and the callbacks to pass to its ``learn``.
 
     Note:
-        ``demos`` should carry the raw (sparse) rewards — ``to_transitions(ds, bonus=0)``: the
-        methods with R² (``r2``, ``stir2``) relabel them when they write them to their buffers, the
-        others keep them raw (SAC-Demo has "R² labels off"). ``sac`` learns without demonstrations.
+        Each method labels the demonstrations itself from their unlabelled rewards
+        (``Transitions.unlabelled_rewards``, so ``to_transitions(ds)`` and ``to_transitions(ds,
+        bonus=0)`` give the same result): ``r2`` and ``stir2`` write R² labels from their buffer's
+        schedule, the others the raw rewards (SAC-Demo has "R² labels off"). ``sac`` learns without
+        demonstrations.
         ``bconly`` takes no env steps: its ``learn(total_timesteps)`` makes ``bc_updates`` (default
         ``total_timesteps``) BC updates and counts each as one timestep, so callbacks that act every
         N calls (evaluation, checkpoints) still work.
