@@ -120,7 +120,7 @@ class ReturnsMixin:
         self._next_row = 0  # where our next add should land; elsewhere means rows were written behind our back
 
     def _bonus_now(self) -> float:
-        return float(getattr(self, "_written_value", 0.0)) if hasattr(self, "bonus_mask") else 0.0
+        return float(getattr(self, "written_bonus", 0.0))
 
     def _bonus_rows(self, rows: np.ndarray, env: int | slice) -> np.ndarray:
         if hasattr(self, "bonus_mask"):
@@ -150,10 +150,10 @@ class ReturnsMixin:
 
     def after_demonstrations(self, demos: Transitions) -> None:
         """Fill the returns of the demo rows ``add_demonstrations`` just wrote (its column layout)."""
-        from r2wrap.sb3.demos import _layout
+        from r2wrap.sb3.demos import demo_layout
 
         n = len(demos)
-        idx = _layout(n, self.n_envs)
+        idx = demo_layout(n, self.n_envs)
         rows = (self.pos - idx.shape[0] + np.arange(idx.shape[0])) % self.buffer_size
         bonus = np.zeros(n)
         rewards = np.zeros(n)

@@ -9,6 +9,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 
 from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches
 from r2wrap.errors import InvalidParameterError, R2Error
+from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.transitions import Transitions
 
 __all__ = ["SACBC", "bc_loss"]
@@ -113,9 +114,8 @@ class SACBC(HookedSAC):
         buf = self.demo_buffer
         if buf is None:
             raise R2Error(f"{type(self).__name__} has no demonstrations: call model.add_demonstrations(demos)")
-        schedule = getattr(buf, "schedule", None)
-        if schedule is not None and buf._written_value != schedule.value:  # type: ignore[attr-defined]
-            buf.refresh_bonus()  # type: ignore[attr-defined]  # the shared schedule moved on
+        if isinstance(buf, R2BufferMixin):
+            buf.sync_bonus()  # the schedule shared with the online buffer may have moved on
         return as_batch(buf.sample(self.demo_batch_size, env=self._vec_normalize_env))
 
     def _sample(self, batch_size: int) -> Batch:

@@ -77,6 +77,16 @@ class R2BufferMixin:
         self.rewards[mask] = base + value
         self._written_value = value
 
+    @property
+    def written_bonus(self) -> float:
+        """The bonus value ``rewards`` holds now on the bonus transitions."""
+        return self._written_value
+
+    def sync_bonus(self) -> None:
+        """Rewrite the bonus if the schedule moved on (e.g. a schedule shared with another buffer)."""
+        if self.schedule.value != self._written_value:
+            self.refresh_bonus()
+
     def _mark(self, rows: np.ndarray, env: int, steps: np.ndarray) -> None:
         """Record the distances to the success; the rewards are written by the caller afterwards."""
         self.steps_to_end[rows, env] = steps

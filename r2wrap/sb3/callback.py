@@ -128,33 +128,34 @@ class R2Callback(BaseCallback):
         return float(values[0])
 
     def _on_step(self) -> bool:
-        assert self.schedule is not None  # set in _init_callback
-        pos = int(self.buffer.pos)
+        # Called before SB3 stores this step, so ``buffer.pos`` is the row this step goes to.
+        pos = self.buffer.pos
         if self._expected_pos is not None and pos != self._expected_pos:
             for rows in self._rows:  # the buffer was written by someone else: forget, never mislabel
                 rows.clear()
         self._expected_pos = (pos + 1) % self.buffer.buffer_size
-        dones = np.asarray(self.locals["dones"], dtype=bool)
-        infos = self.locals["infos"]
         for rows in self._rows:
-            if len(rows) and rows[0] == pos:  # this step overwrites the oldest remembered row
+            if rows and rows[0] == pos:  # this step overwrites the oldest remembered row
                 rows.popleft()
             rows.append(pos)
-        ended = np.flatnonzero(dones)
-        if ended.size:
-            bonus = self.schedule.value
-            outcomes = [info_success(infos[e], int(e)) for e in ended]
-            for e, success in zip(ended, outcomes, strict=True):
-                idx = np.asarray(self._rows[e], dtype=np.int64)[:-1]  # the last row is this step: it keeps R
-                if success and idx.size and bonus > 0:
-                    current = self.buffer.rewards[idx, e]
-                    self.buffer.rewards[idx, e] = bonus if self.mode == "replace" else current + bonus
-                if success:
-                    self.relabelled_episodes += 1
-                self._rows[e].clear()
-            for success in outcomes:
-                self.schedule.record(success)
-            self.logger.record("r2/bonus", bonus)
-            self.logger.record("r2/success_rate", self.schedule.success_rate)
-            self.logger.record("r2/relabelled_episodes", self.relabelled_episodes)
+        dones = self.locals["dones"]
+        if dones.any():  # the common case, no episode ending, costs one check
+            self._relabel(np.flatnonzero(dones).tolist(), self.locals["infos"])
         return True
+
+    def _relabel(self, ended: list[int], infos: list[dict[str, Any]]) -> None:
+        assert self.schedule is not None  # set in _init_callback
+        bonus = self.schedule.value  # one value for every episode that ends in this step
+        outcomes = [info_success(infos[e], e) for e in ended]
+        for e, success in zip(ended, outcomes, strict=True):
+            idx = np.asarray(self._rows[e], dtype=np.int64)[:-1]  # the last row is this step: it keeps R
+            if success and idx.size and bonus > 0:
+                current = self.buffer.rewards[idx, e]
+                self.buffer.rewards[idx, e] = bonus if self.mode == "replace" else current + bonus
+            self.relabelled_episodes += int(success)
+            self._rows[e].clear()
+        for success in outcomes:
+            self.schedule.record(success)
+        self.logger.record("r2/bonus", bonus)
+        self.logger.record("r2/success_rate", self.schedule.success_rate)
+        self.logger.record("r2/relabelled_episodes", self.relabelled_episodes)

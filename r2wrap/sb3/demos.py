@@ -13,7 +13,7 @@ from r2wrap.relabel import Mode, bonus_mask, validate_mode
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.transitions import Transitions
 
-__all__ = ["add_demonstrations", "as_transitions"]
+__all__ = ["add_demonstrations", "as_transitions", "demo_layout"]
 
 
 def as_transitions(demos: Any) -> Transitions:
@@ -35,13 +35,13 @@ def _check_spaces(buffer: ReplayBuffer, demos: Transitions) -> None:
         )
 
 
-def _layout(n: int, n_envs: int) -> np.ndarray:
+def demo_layout(n: int, n_envs: int) -> np.ndarray:
     """Index matrix (rows, n_envs): column c holds consecutive transitions, so n-step sums stay
     inside episodes. ``n`` transitions fill ``ceil(n / n_envs)`` rows; the few cells left in the
     last column repeat the first transitions (at most n_envs - 1 duplicates).
 
     Example:
-        >>> _layout(5, 2)
+        >>> demo_layout(5, 2)
         array([[0, 3],
                [1, 4],
                [2, 0]])
@@ -129,7 +129,7 @@ def add_demonstrations(
             f"({bad.size} non-finite in all); nothing was written"
         )
     n = len(t)
-    idx = _layout(n, buffer.n_envs)
+    idx = demo_layout(n, buffer.n_envs)
     rows_needed = idx.shape[0]
     if rows_needed > buffer.buffer_size:
         raise InvalidParameterError(
