@@ -152,3 +152,12 @@ def test_no_task_is_refused() -> None:
 
     with pytest.raises(InvalidParameterError, match="name a TASK"):
         build_config(_args([]))
+
+
+def test_demo_episodes_limits_the_demonstrations() -> None:
+    from r2wrap.training.trainer import _load_demos
+
+    with pytest.raises(InvalidParameterError, match="`demo_episodes` should be an integer >= 1. Received 0"):
+        TrainConfig("metaworld/reach-v3", demo_episodes=0)
+    demos = _load_demos("r2wrap/metaworld-reach-v3/expert-v0", 3)
+    assert len(demos.lengths) == 3 and demos.is_demo.all()

@@ -56,6 +56,8 @@ class TrainConfig:
     """One of :data:`r2wrap.baselines.METHODS`."""
     demos: str | None = None
     """A dataset id for :func:`r2wrap.datasets.load` (None: no demonstrations)."""
+    demo_episodes: int | None = None
+    """Use only the first this many episodes of ``demos`` (None: all): fewer demos make a harder task."""
     steps: int = 20_000
     """Environment steps to train for (BC updates for ``bconly``)."""
     seed: int = 0
@@ -91,6 +93,8 @@ class TrainConfig:
             raise InvalidParameterError(f"`method` should be a string. Received {self.method!r}")
         if self.demos is not None and (not isinstance(self.demos, str) or not self.demos):
             raise InvalidParameterError(f"`demos` should be a dataset id or None. Received {self.demos!r}")
+        if self.demo_episodes is not None:
+            _int("demo_episodes", self.demo_episodes, 1)
         _int("steps", self.steps, 1)
         _int("seed", self.seed, 0)
         _int("eval_every", self.eval_every, 1)

@@ -135,12 +135,15 @@ def _registry() -> Any:
     return importlib.import_module("r2wrap.baselines")
 
 
-def _load_demos(dataset_id: str | None) -> Any:
+def _load_demos(dataset_id: str | None, episodes: int | None = None) -> Any:
     if dataset_id is None:
         return None
     datasets = importlib.import_module("r2wrap.datasets")
+    dataset = datasets.load(dataset_id)
+    if episodes is not None:
+        dataset = list(dataset.iterate_episodes(range(min(episodes, dataset.total_episodes))))
     # raw sparse rewards: the R² methods relabel them in their buffers, the others keep them raw
-    return datasets.to_transitions(datasets.load(dataset_id), bonus=0)
+    return datasets.to_transitions(dataset, bonus=0)
 
 
 def _buffer_bytes(model: Any) -> int:
@@ -279,7 +282,7 @@ def _run(
     checkpoint: Path | None,
     echo: Callable[[str], None],
 ) -> TrainResult:
-    demos = _load_demos(cfg.demos)
+    demos = _load_demos(cfg.demos, cfg.demo_episodes)
     env = ResetSnapshot(make(cfg.seed))
     model, method_callbacks = reg.build(
         cfg.method, env, demos=demos, seed=cfg.seed, hyper=dict(cfg.hyper), tensorboard_log=str(run.tensorboard)
