@@ -2,7 +2,7 @@
 # The learning comparison behind the README's results table: every method with the same recipe
 # (r2wrap.baselines.defaults: the authors' settings, lr 1e-3), 3 seeds, 50 deterministic eval
 # episodes every 2500 steps, against the BC-only floor. Two lanes run side by side (2 cores);
-# about 35 minutes on this machine. Tables and plots are copied to benchmarks/results/learning/.
+# about 50 minutes on this machine (measured 2026-12-14). Tables and plots are copied to benchmarks/results/learning/.
 #   bash benchmarks/learning.sh            # all three tasks
 #   STEPS_HARD=30000 bash benchmarks/learning.sh
 set -euo pipefail
