@@ -1,6 +1,6 @@
 """Overhead of R² against the plain baseline, as ratios measured in one run.
 
-Run: ``.venv/bin/python benchmarks/overhead.py`` (or ``make bench``); about 4 minutes on 2 cores.
+Run: ``.venv/bin/python benchmarks/overhead.py`` (or ``make bench``); about 7 minutes on 2 cores.
 Writes ``benchmarks/results/overhead.json`` and prints a Markdown table.
 
 Each comparison alternates the two variants over several rounds and reports the median ratio, so
@@ -167,10 +167,10 @@ def main() -> None:
     args = parser.parse_args()
     q = args.quick
     results = {
-        "wrapper": bench_wrapper(rounds=3 if q else 7, n=300 if q else 3000),
+        "wrapper": bench_wrapper(rounds=3 if q else 11, n=300 if q else 3000),
         "sample": bench_sample(rounds=3 if q else 7, n=200 if q else 3000, size=5_000 if q else 100_000),
         "callback": bench_callback(rounds=3 if q else 5, n=300 if q else 5000),
-        "sac": bench_sac(rounds=1 if q else 3, steps=300 if q else 3000),
+        "sac": bench_sac(rounds=1 if q else 5, steps=300 if q else 3000),
     }
     if not q:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
