@@ -23,7 +23,7 @@ lint: $(STAMP)
 test: lint
 	$(VENV)/bin/python -m pytest r2wrap tests -q
 
-# The main job: SAC with R² and the authors' BC term (STIR²) from the shipped demos, ~2 minutes.
+# The main job: SAC with R² and the authors' BC term (STIR²) from the shipped demos, about a minute.
 demo: $(STAMP)
 	$(VENV)/bin/r2wrap train metaworld/button-press-v3 --method stir2 \
 		--demos r2wrap/metaworld-button-press-v3/expert-v0 --steps 4000 --seed 0
