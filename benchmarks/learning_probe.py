@@ -26,18 +26,12 @@ from stable_baselines3.common.callbacks import BaseCallback
 from r2wrap.baselines import build, defaults
 from r2wrap.datasets import dataset_id, load, to_transitions
 from r2wrap.tasks import make_env
+from r2wrap.training.evaluation import evaluate_success
 
 
 def evaluate(model: Any, env: Any, episodes: int) -> float:
-    wins = 0
-    for _ in range(episodes):
-        obs, _ = env.reset()
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
-            done = terminated or truncated
-        wins += bool(info["is_success"])
-    return wins / episodes
+    """Deterministic success rate (the trainer's own evaluation)."""
+    return evaluate_success(lambda obs: model.predict(obs, deterministic=True)[0], env, episodes)["success_rate"]
 
 
 class Checkpoints(BaseCallback):

@@ -12,6 +12,7 @@ pytest.importorskip("metaworld")
 from r2wrap.baselines import METHODS, build, defaults
 from r2wrap.datasets import dataset_id, load, to_transitions
 from r2wrap.tasks import make_env
+from r2wrap.training.evaluation import evaluate_success
 from r2wrap.transitions import Transitions
 
 TASK = "button-press-v3"
@@ -28,15 +29,8 @@ def demos() -> Transitions:
 
 
 def evaluate(model, env, episodes: int) -> float:
-    wins = 0
-    for _ in range(episodes):
-        obs, _ = env.reset()
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
-            done = terminated or truncated
-        wins += bool(info["is_success"])
-    return wins / episodes
+    """Deterministic success rate (the trainer's own evaluation)."""
+    return evaluate_success(lambda obs: model.predict(obs, deterministic=True)[0], env, episodes)["success_rate"]
 
 
 @pytest.mark.parametrize("method", METHODS)
