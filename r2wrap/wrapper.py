@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from r2wrap.bound import validate_horizon, validate_success_reward
+from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
 from r2wrap.schedule import BonusSchedule
@@ -107,8 +108,6 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         self.success_key, self.success_fn = success_key, success_fn
         self.terminate_on_success, self.keep_env_reward = bool(terminate_on_success), bool(keep_env_reward)
         self.gamma = gamma
-        from r2wrap.episodes import make_schedule
-
         self.owns_schedule = schedule is None
         self.schedule = make_schedule(schedule, bonus, self.horizon, self.success_reward, gamma)
         self._rewards: list[float] = []
