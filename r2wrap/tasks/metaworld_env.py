@@ -9,6 +9,10 @@ What differs from ``gym.make("Meta-World/MT1", env_name=...)`` and why:
 - **Goals are resampled on every reset** (that is the task). ``num_goals=N`` instead draws N goals
   once from the seed and picks one of them at each reset, as MT1 does with its 50 — without writing
   ``metaworld._N_GOALS``, which MT1's ``num_goals=`` option overwrites for every later env.
+  ``goal_seed=G`` draws those N goals from ``G`` instead of the reset seed, so a training env and an
+  evaluation env seeded differently share them: ``num_goals=1, goal_seed=0`` is the *fixed-goal* form
+  many Meta-World papers train on (one goal per task, object positions fixed with it), a much easier
+  problem than a fresh goal every episode.
 - **Observation space.** The Sawyer env caches its observation space while the goal is still hidden,
   so ``env.observation_space`` says the goal dims are [0, 0] although they hold the goal. The space
   here is recomputed with the goal visible; observations are float32 (MuJoCo's float64 precision is
@@ -56,10 +60,13 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
     Args:
         task: a name of :data:`r2wrap.tasks.TASKS` (``"metaworld/reach-v3"`` or ``"reach-v3"``).
         num_goals: None (a fresh goal every reset) or N ≥ 1 goals drawn once from the seed.
+        goal_seed: None (draw the ``num_goals`` goals from the reset seed) or a seed of their own, so
+            that envs with different seeds share the same goals (``num_goals=1``: one fixed goal).
         render_mode, camera_name, camera_id, width, height: passed to the Sawyer env.
 
     Raises:
-        InvalidParameterError: an unknown task, or ``num_goals`` not None nor an integer ≥ 1.
+        InvalidParameterError: an unknown task, ``num_goals`` not None nor an integer ≥ 1, or
+            ``goal_seed`` not None nor an integer ≥ 0, or given without ``num_goals``.
         DependencyNotInstalled: Meta-World is not installed.
     """
 
@@ -69,6 +76,7 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         self,
         task: str,
         num_goals: int | None = None,
+        goal_seed: int | None = None,
         render_mode: str | None = None,
         camera_name: str | None = None,
         camera_id: int | None = None,
@@ -78,6 +86,13 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         name = metaworld_name(task)
         if num_goals is not None and (isinstance(num_goals, bool) or not isinstance(num_goals, int) or num_goals < 1):
             raise InvalidParameterError(f"`num_goals` should be None or an integer >= 1. Received {num_goals!r}")
+        if goal_seed is not None:
+            if isinstance(goal_seed, bool) or not isinstance(goal_seed, int) or goal_seed < 0:
+                raise InvalidParameterError(f"`goal_seed` should be None or an integer >= 0. Received {goal_seed!r}")
+            if num_goals is None:
+                raise InvalidParameterError(
+                    f"`goal_seed` ({goal_seed}) needs `num_goals`: with num_goals=None every reset draws a fresh goal"
+                )
         env_dict = require("metaworld.env_dict")
         sawyer = env_dict.ALL_V3_ENVIRONMENTS[name](
             render_mode=render_mode, camera_name=camera_name, camera_id=camera_id, width=width, height=height
@@ -91,6 +106,7 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         self.sawyer = sawyer
         self.task = f"metaworld/{name}"
         self.num_goals = num_goals
+        self.goal_seed = goal_seed
         self.render_mode = render_mode
         space = sawyer.sawyer_observation_space
         self.observation_space = gym.spaces.Box(
@@ -107,10 +123,13 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
     def _draw_goals(self) -> list[NDArray[np.float64]]:
         # MT1's recipe: let the Sawyer env sample (it rejects invalid layouts itself), keep the vectors.
         goals = []
+        if self.goal_seed is not None:  # a stream of their own: the reset seed does not move the goals
+            self.sawyer.np_random = gym.utils.seeding.np_random(self.goal_seed)[0]
         for _ in range(int(self.num_goals or 0)):
             self.sawyer._freeze_rand_vec = False
             self.sawyer.reset()
             goals.append(np.array(self.sawyer._last_rand_vec))
+        self.sawyer.np_random = self.np_random
         return goals
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:

@@ -1,0 +1,135 @@
+"""The paper's Table 1 grid at its budgets: one resumable queue of ``r2wrap train`` runs.
+
+Every run is ``r2wrap train TASK --method M --seed S --steps N`` with the task's shipped expert
+demos (none for ``sac``), 50 deterministic evaluation episodes every 2500 steps, written to
+``runs/table1/<task>/<method>-seed<seed>/``. When a run finishes, its ``curve.csv``,
+``summary.json`` and ``config.yaml`` are copied to ``benchmarks/results/table1/<task>/<method>-seed<seed>/``
+together with ``source.txt`` (the commit whose code ran it); a run whose copy is there is never run
+again, an interrupted run is resumed from its last checkpoint, so the same command continues the
+grid after a crash or in the next session. Runs go one after another (one process: one core).
+
+``--source DIR`` runs the code of another checkout (a ``git worktree`` at a fixed commit), so that
+work in progress in this tree never reaches a run; the copied ``source.txt`` names that commit.
+
+    python benchmarks/table1.py --tasks reach-v3 --methods bconly,sac,demo --seeds 0,1,2
+    python benchmarks/table1.py --list          # what is done and what is queued
+
+The paper's budgets (Table 1 of Bujalance & Moutarde 2023): reach 25k, button-press 15k,
+drawer-close 15k, sweep-into 50k steps. ``benchmarks/table1_report.py`` writes the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results" / "table1"
+BUDGETS = {"reach-v3": 25_000, "button-press-v3": 15_000, "drawer-close-v3": 15_000, "sweep-into-v3": 50_000}
+METHODS = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd")
+KEPT = ("curve.csv", "summary.json", "config.yaml")
+
+
+def result_dir(task: str, method: str, seed: int, tag: str = "") -> Path:
+    """Where the committed copy of one run lives."""
+    return RESULTS / task / f"{method}{tag}-seed{seed}"
+
+
+def finished(folder: Path, steps: int) -> bool:
+    """True when ``folder/summary.json`` says the run is complete at ``steps`` or more."""
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return bool(summary.get("complete")) and int(summary.get("num_timesteps", 0)) >= steps
+
+
+def source_commit(source: Path) -> str:
+    out = subprocess.run(["git", "-C", str(source), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+    dirty = subprocess.run(
+        ["git", "-C", str(source), "status", "--porcelain", "--untracked-files=no", "r2wrap"],
+        capture_output=True,
+        text=True,
+    )
+    return out.stdout.strip() + (" (with uncommitted changes in r2wrap/)" if dirty.stdout.strip() else "")
+
+
+def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namespace) -> bool:
+    tag = args.tag
+    run_dir = ROOT / "runs" / "table1" / task / f"{method}{tag}-seed{seed}"
+    dest = result_dir(task, method, seed, tag)
+    if finished(dest, steps):
+        return True
+    cmd = [sys.executable, "-m", "r2wrap.cli.main", "train"]
+    if (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").iterdir()):
+        cmd += ["--resume", str(run_dir), "--steps", str(steps)]
+    else:
+        if run_dir.exists():
+            shutil.rmtree(run_dir)
+        cmd += [f"metaworld/{task}", "--method", method, "--seed", str(seed), "--steps", str(steps)]
+        cmd += ["--run-dir", str(run_dir), "--eval-every", "2500", "--eval-episodes", "50"]
+        cmd += ["--checkpoint-every", "2500"]
+        if method != "sac":
+            cmd += ["--demos", f"r2wrap/metaworld-{task}/expert-v0"]
+        for s in args.sets:
+            cmd += ["--set", s]
+    cmd.append("--no-progress")
+    env = dict(os.environ, PYTHONPATH=str(args.source))
+    print(time.strftime("%H:%M:%S"), " ".join(cmd[2:]), flush=True)
+    t0 = time.time()
+    proc = subprocess.run(cmd, env=env, cwd=ROOT)
+    if proc.returncode != 0 or not finished(run_dir, steps):
+        print(f"FAILED ({proc.returncode}) {task} {method} seed {seed}", flush=True)
+        return False
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in KEPT:
+        shutil.copy2(run_dir / name, dest / name)
+    (dest / "source.txt").write_text(f"{source_commit(args.source)}\nsets: {args.sets}\n")
+    print(f"done {task} {method} seed {seed} in {time.time() - t0:.0f} s -> {dest.relative_to(ROOT)}", flush=True)
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default=",".join(BUDGETS), help="comma-separated (default: the four paper tasks)")
+    p.add_argument("--methods", default=",".join(METHODS), help="comma-separated, run in this order")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument(
+        "--order",
+        choices=("task", "seed"),
+        default="task",
+        help="task: every method and seed of a task before the next; seed: seed 0 of everything first",
+    )
+    p.add_argument("--source", type=Path, default=ROOT, help="the checkout whose r2wrap runs (default: this one)")
+    p.add_argument("--set", dest="sets", action="append", default=[], help="a setting for every run (KEY=VALUE)")
+    p.add_argument("--tag", default="", help="a suffix for the method's folder name when --set changes the recipe")
+    p.add_argument("--list", action="store_true", help="print done / queued runs and exit")
+    args = p.parse_args(argv)
+    tasks = [t for t in args.tasks.split(",") if t]
+    methods = [m for m in args.methods.split(",") if m]
+    seeds = [int(s) for s in args.seeds.split(",") if s]
+    if args.order == "task":
+        queue = [(t, m, s) for t in tasks for m in methods for s in seeds]
+    else:
+        queue = [(t, m, s) for s in seeds for t in tasks for m in methods]
+    if args.list:
+        for t, m, s in queue:
+            state = "done" if finished(result_dir(t, m, s, args.tag), BUDGETS[t]) else "queued"
+            print(f"{state:7s} {t} {m}{args.tag} seed {s} ({BUDGETS[t]} steps)")
+        return 0
+    failures = 0
+    for t, m, s in queue:
+        if not run_one(t, m, s, BUDGETS[t], args):
+            failures += 1
+    print(f"grid finished, {failures} failed run(s)")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
