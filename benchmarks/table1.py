@@ -14,8 +14,10 @@ work in progress in this tree never reaches a run; the copied ``source.txt`` nam
     python benchmarks/table1.py --tasks reach-v3 --methods bconly,sac,demo --seeds 0,1,2
     python benchmarks/table1.py --list          # what is done and what is queued
 
-The paper's budgets (Table 1 of Bujalance & Moutarde 2023): reach 25k, button-press 15k,
-drawer-close 15k, sweep-into 50k steps. ``benchmarks/table1_report.py`` writes the table.
+The paper's budgets (Table 1 of Bujalance & Moutarde 2023, the largest "iterations to converge" of
+each Meta-World row): reach 25k, button-press 25k, drawer-close 15k, sweep-into 50k steps.
+``--env-option num_goals=1 --env-option goal_seed=0 --tag -fixedgoal`` runs the fixed-goal form.
+``benchmarks/table1_report.py`` writes the table.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "table1"
-BUDGETS = {"reach-v3": 25_000, "button-press-v3": 15_000, "drawer-close-v3": 15_000, "sweep-into-v3": 50_000}
+BUDGETS = {"reach-v3": 25_000, "button-press-v3": 25_000, "drawer-close-v3": 15_000, "sweep-into-v3": 50_000}
 METHODS = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd")
 KEPT = ("curve.csv", "summary.json", "config.yaml")
 
@@ -79,6 +81,8 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
             cmd += ["--demos", f"r2wrap/metaworld-{task}/expert-v0"]
         for s in args.sets:
             cmd += ["--set", s]
+        for o in args.env_options:
+            cmd += ["--env-option", o]
     cmd.append("--no-progress")
     env = dict(os.environ, PYTHONPATH=str(args.source))
     print(time.strftime("%H:%M:%S"), " ".join(cmd[2:]), flush=True)
@@ -90,7 +94,9 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
     dest.mkdir(parents=True, exist_ok=True)
     for name in KEPT:
         shutil.copy2(run_dir / name, dest / name)
-    (dest / "source.txt").write_text(f"{source_commit(args.source)}\nsets: {args.sets}\n")
+    (dest / "source.txt").write_text(
+        f"{source_commit(args.source)}\nsets: {args.sets}\nenv options: {args.env_options}\n"
+    )
     print(f"done {task} {method} seed {seed} in {time.time() - t0:.0f} s -> {dest.relative_to(ROOT)}", flush=True)
     return True
 
@@ -108,6 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--source", type=Path, default=ROOT, help="the checkout whose r2wrap runs (default: this one)")
     p.add_argument("--set", dest="sets", action="append", default=[], help="a setting for every run (KEY=VALUE)")
+    p.add_argument("--env-option", dest="env_options", action="append", default=[], help="an env option (KEY=VALUE)")
     p.add_argument("--tag", default="", help="a suffix for the method's folder name when --set changes the recipe")
     p.add_argument("--list", action="store_true", help="print done / queued runs and exit")
     args = p.parse_args(argv)
