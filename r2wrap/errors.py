@@ -8,6 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "BonusAboveBoundError",
+    "CorruptDatasetError",
     "DependencyNotInstalled",
     "InvalidParameterError",
     "MissingSuccessSignalError",
@@ -41,3 +42,10 @@ class SpaceMismatchError(InvalidParameterError):
 
 class DependencyNotInstalled(R2Error, ImportError):
     """An optional dependency is missing; the message says which extra to install."""
+
+
+class CorruptDatasetError(R2Error):
+    """A dataset file is missing, unreadable, or holds arrays other than its metadata's digest says.
+
+    The message names the file and what differs.
+    """

@@ -31,13 +31,16 @@ def episode_success(episode: Any) -> bool:
     return bool(np.asarray(episode.terminations)[-1]) and not bool(np.asarray(episode.truncations)[-1])
 
 
-def _episodes(source: Any) -> tuple[list[Any], float | None]:
+def _episodes(source: Any, verify: bool) -> tuple[list[Any], float | None]:
     if hasattr(source, "iterate_episodes"):
-        from r2wrap.datasets.load import iter_episodes
+        from r2wrap.datasets.load import check_content, iter_episodes
 
         meta = getattr(getattr(source, "storage", None), "metadata", {}) or {}
         reward = meta.get("success_reward")
-        return list(iter_episodes(source)), (float(reward) if reward is not None else None)
+        episodes = list(iter_episodes(source))
+        if verify:  # also for a dataset opened by Minari itself; the digest costs ~2 ms here
+            check_content(source, episodes)
+        return episodes, (float(reward) if reward is not None else None)
     if isinstance(source, Iterable) and not isinstance(source, str | bytes):
         return list(source), None
     raise InvalidParameterError(
@@ -72,6 +75,7 @@ def to_transitions(
     gamma: float | None = None,
     success_reward: float | None = None,
     mode: Mode = "add",
+    verify: bool = True,
 ) -> Transitions:
     """Flatten whole episodes into :class:`~r2wrap.transitions.Transitions` with R² rewards.
 
@@ -81,7 +85,8 @@ def to_transitions(
         ``bonus=None`` takes the largest b eq. (1) allows for R, L and ``gamma``
         (:func:`r2wrap.max_bonus`); ``bonus=0`` keeps the raw rewards (SAC-Demo). R is
         ``success_reward``, else the dataset's metadata ``success_reward``, else 100. Every
-        transition gets ``is_demo=True``.
+        transition gets ``is_demo=True``. A whole ``MinariDataset`` is checked against its
+        metadata's ``content_sha256`` (as :func:`r2wrap.datasets.load` does) unless ``verify=False``.
 
     Example:
         >>> from r2wrap.datasets import load
@@ -100,15 +105,18 @@ def to_transitions(
         gamma: the learner's discount, for the bound (None: undiscounted).
         success_reward: R (None: from the dataset, else 100).
         mode: "add" (r + b) or "replace" (b).
+        verify: check a dataset's arrays against its content digest (False: trust the file).
 
     Raises:
         InvalidParameterError: bad L, b, γ, R, mode or episodes.
         BonusAboveBoundError: b above the bound of eq. (1).
-        CorruptDatasetError: the dataset file cannot be read.
+        CorruptDatasetError: the dataset file cannot be read, or its arrays differ from its digest.
     """
     n = validate_horizon(horizon)
     m = validate_mode(mode)
-    episodes, dataset_reward = _episodes(dataset_or_episodes)
+    if not isinstance(verify, bool):
+        raise InvalidParameterError(f"`verify` should be True or False. Received {verify!r}")
+    episodes, dataset_reward = _episodes(dataset_or_episodes, verify)
     if not episodes:
         raise InvalidParameterError("`dataset_or_episodes` holds no episodes")
     reward = validate_success_reward(

@@ -1,21 +1,20 @@
-"""``load(id)``: open an r2wrap dataset wherever it lies, with a clear error for a damaged file."""
+"""``load(id)``: open an r2wrap dataset wherever it lies, refusing a damaged or altered one."""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from r2wrap._deps import require
+from r2wrap.datasets.digest import content_digest, file_sha256, read_checksums
 from r2wrap.datasets.location import dataset_dir, list_dataset_ids, search_roots
-from r2wrap.errors import InvalidParameterError, R2Error
+from r2wrap.errors import CorruptDatasetError, InvalidParameterError
 
-__all__ = ["CorruptDatasetError", "iter_episodes", "load", "open_checked"]
-
-
-class CorruptDatasetError(R2Error):
-    """A dataset file is missing, truncated or not what it claims to be; the message names the file."""
+__all__ = ["CorruptDatasetError", "check_content", "iter_episodes", "load", "open_checked"]
 
 
 def _unknown(dataset_id: str) -> InvalidParameterError:
@@ -58,8 +57,8 @@ def open_checked(folder: Path) -> Any:
     return dataset
 
 
-def load(dataset_id: str) -> Any:
-    """Load an r2wrap dataset as a ``minari.MinariDataset``.
+def load(dataset_id: str, *, verify: bool = True) -> Any:
+    """Load an r2wrap dataset as a ``minari.MinariDataset``, checking its arrays against its digest.
 
     Note:
         Searched, in order: ``MINARI_DATASETS_PATH`` (when set), ``R2WRAP_DATASETS_PATH`` (when
@@ -69,19 +68,98 @@ def load(dataset_id: str) -> Any:
         not carry it: point ``R2WRAP_DATASETS_PATH`` at a clone's ``datasets/minari`` or rebuild
         them with ``r2wrap datasets build``.
 
+        With ``verify=True`` (the default) every episode is read once and the content digest of its
+        arrays is compared with the ``content_sha256`` that the build stored in the metadata (about
+        0.1 s for a 100-episode Meta-World dataset): flipped bytes that leave the HDF5 file readable
+        would otherwise load as wrong observations without a word. A dataset without
+        ``content_sha256`` (built by another tool) is not checked. ``r2wrap datasets verify`` runs
+        this check and more (file checksums, spaces, success claims).
+
     Example:
         >>> ds = load("r2wrap/metaworld-reach-v3/expert-v0")
         >>> ds.total_episodes, ds.storage.metadata["success_reward"]
         (100, 100.0)
 
+    Args:
+        dataset_id: an r2wrap dataset id (``r2wrap datasets list`` shows those found).
+        verify: check the arrays against the metadata's content digest (False: trust the file).
+
     Raises:
-        InvalidParameterError: an id found nowhere; the message lists the valid ones.
-        CorruptDatasetError: the files are there but unreadable (the message names the file).
+        InvalidParameterError: an id found nowhere (the message lists the valid ones), or a
+            ``verify`` that is not a bool.
+        CorruptDatasetError: the files are there but unreadable, or their arrays differ from the
+            digest (the message names the file and both digests).
     """
+    if not isinstance(verify, bool):
+        raise InvalidParameterError(f"`verify` should be True or False. Received {verify!r}")
     folder = dataset_dir(str(dataset_id))
     if folder is None:
         raise _unknown(str(dataset_id))
-    return open_checked(folder)
+    dataset = open_checked(folder)
+    if verify:
+        check_content(dataset, list(iter_episodes(dataset)))
+    return dataset
+
+
+def _is_whole(dataset: Any, episodes: Sequence[Any]) -> bool:
+    # The digest covers every episode in order; a filtered or sampled dataset has another one.
+    indices = getattr(dataset, "episode_indices", None)
+    total = getattr(getattr(dataset, "storage", None), "total_episodes", len(episodes))
+    if len(episodes) != total:
+        return False
+    return indices is None or np.array_equal(np.asarray(indices), np.arange(total))
+
+
+def _checksum_note(data: Path, dataset_id: str | None) -> str:
+    # Say whether the file bytes or the metadata changed, where a SHA256SUMS beside the root says.
+    if not dataset_id:
+        return ""
+    root = data.parents[len(Path(dataset_id).parts)]
+    sums = read_checksums(root)
+    notes = []
+    for name in ("main_data.hdf5", "metadata.json"):
+        want = sums.get(f"{dataset_id}/data/{name}")
+        if want is not None and (data / name).is_file():
+            same = file_sha256(data / name) == want
+            notes.append(f"{name} {'matches' if same else 'differs from'} {root / 'SHA256SUMS'}")
+    return f"; {', '.join(notes)}" if notes else ""
+
+
+def check_content(dataset: Any, episodes: Sequence[Any]) -> None:
+    """Raise unless ``episodes`` (all of ``dataset``'s, in order) match its ``content_sha256``.
+
+    Note:
+        Nothing is checked when the metadata has no ``content_sha256`` or when ``episodes`` is not
+        the whole dataset (after ``filter_episodes``, say): the digest covers every episode.
+
+    Example:
+        >>> ds = load("r2wrap/metaworld-reach-v3/expert-v0", verify=False)
+        >>> check_content(ds, list(iter_episodes(ds)))  # intact: no error
+
+    Args:
+        dataset: a ``minari.MinariDataset``.
+        episodes: its episodes, as read (``list(iter_episodes(dataset))``).
+
+    Raises:
+        CorruptDatasetError: the arrays differ from the digest; the message names ``main_data.hdf5``,
+            the digest found and the one ``metadata.json`` records.
+    """
+    storage = getattr(dataset, "storage", None)
+    meta = getattr(storage, "metadata", None) or {}
+    want = meta.get("content_sha256")
+    if want is None or not _is_whole(dataset, episodes):
+        return
+    got = content_digest(episodes)
+    if got == want:
+        return
+    data = Path(storage.data_path)  # type: ignore[union-attr]
+    raise CorruptDatasetError(
+        f"{data / 'main_data.hdf5'} holds other arrays than {data / 'metadata.json'} records: the content "
+        f"sha256 of its {len(episodes)} episodes (observations, actions, rewards, terminations, truncations, "
+        f"infos) is {got[:16]}..., content_sha256 says {want[:16]}...{_checksum_note(data, meta.get('dataset_id'))}. "
+        "Rebuild it (`r2wrap datasets build TASK --force`) or restore it from the repository; "
+        "load(..., verify=False) opens it unchecked"
+    )
 
 
 def _file_of(dataset: Any) -> str:
