@@ -1,0 +1,168 @@
+"""Table 1 of the paper from the runs of ``benchmarks/table1.py``: final success / iterations to converge.
+
+Reads ``benchmarks/results/table1/<task>/<method>-seed<seed>/curve.csv`` and writes, next to them,
+``TABLE1.md`` (ours beside the paper's, mean ± std over the seeds present) and one
+``<task>.png`` per task (mean success rate per method, shaded min–max over seeds).
+
+"Iterations to converge" is :func:`converged_at`, applied the same way to every run: the first
+evaluation step from which the mean of each window of 3 consecutive evaluations stays within 0.05
+of the run's final success rate.
+
+    python benchmarks/table1_report.py
+"""
+
+from __future__ import annotations
+
+import csv
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results" / "table1"
+TASKS = ("reach-v3", "button-press-v3", "drawer-close-v3", "sweep-into-v3")
+#: Table 1 of Bujalance & Moutarde (2023), Meta-World rows: (final success, iterations to converge).
+PAPER = {
+    "sweep-into-v3": {
+        "demo": (0.0, 50e3),
+        "bc": (0.40, 50e3),
+        "sail": (0.30, 50e3),
+        "fd": (0.30, 50e3),
+        "r2": (0.30, 50e3),
+    },
+    "drawer-close-v3": {
+        "demo": (1.0, 15e3),
+        "bc": (1.0, 10e3),
+        "sail": (1.0, 10e3),
+        "fd": (1.0, 10e3),
+        "r2": (1.0, 15e3),
+    },
+    "button-press-v3": {
+        "demo": (0.80, 25e3),
+        "bc": (1.0, 5e3),
+        "sail": (0.85, 25e3),
+        "fd": (0.90, 15e3),
+        "r2": (0.85, 15e3),
+    },
+    "reach-v3": {
+        "demo": (0.90, 25e3),
+        "bc": (0.95, 15e3),
+        "sail": (0.90, 25e3),
+        "fd": (0.95, 15e3),
+        "r2": (0.90, 25e3),
+    },
+}
+ORDER = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd")
+
+
+def converged_at(steps: list[int], rates: list[float], window: int = 3, tol: float = 0.05) -> int:
+    """The first step from which every ``window``-evaluation mean stays within ``tol`` of the final rate.
+
+    Example:
+        >>> converged_at([0, 1, 2, 3, 4, 5], [0.0, 0.5, 0.9, 1.0, 0.95, 1.0])
+        2
+        >>> converged_at([0, 1, 2], [0.0, 0.0, 0.0])
+        0
+    """
+    final = rates[-1]
+    means = [float(np.mean(rates[i : i + window])) for i in range(len(rates))]
+    first = len(rates) - 1
+    for i in range(len(rates) - 1, -1, -1):
+        if abs(means[i] - final) > tol + 1e-12:
+            break
+        first = i
+    return steps[first]
+
+
+def read_curve(path: Path) -> tuple[list[int], list[float]]:
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return [int(r["step"]) for r in rows], [float(r["success_rate"]) for r in rows]
+
+
+def runs(task: str) -> dict[str, list[tuple[list[int], list[float]]]]:
+    """``{method folder name: [(steps, rates) per seed]}`` for one task."""
+    found: dict[str, list[tuple[list[int], list[float]]]] = {}
+    for curve in sorted((RESULTS / task).glob("*-seed*/curve.csv")):
+        method = curve.parent.name.rsplit("-seed", 1)[0]
+        found.setdefault(method, []).append(read_curve(curve))
+    return found
+
+
+def _key(method: str) -> tuple[int, str]:
+    base = method.split("-")[0]
+    return (ORDER.index(base) if base in ORDER else len(ORDER), method)
+
+
+def _fmt_runs(curves: list[tuple[list[int], list[float]]]) -> str:
+    finals = [r[-1] for _, r in curves]
+    conv = [converged_at(s, r) for s, r in curves]
+    spread = f" ± {statistics.pstdev(finals):.2f}" if len(finals) > 1 else ""
+    return f"{np.mean(finals):.2f}{spread} / {np.mean(conv) / 1000:.1f}k (n={len(curves)})"
+
+
+def table() -> str:
+    lines = [
+        "| task | method | ours: final ± std / converge (seeds) | last-3 mean | paper | per-seed final |",
+        "|---|---|---|---|---|---|",
+    ]
+    for task in TASKS:
+        found = runs(task)
+        for method in sorted(found, key=_key):
+            curves = found[method]
+            paper = PAPER[task].get(method.split("-")[0])
+            paper_txt = f"{paper[0]:.2f} / {paper[1] / 1000:.0f}k" if paper and "-" not in method else "–"
+            last3 = np.mean([np.mean(r[-3:]) for _, r in curves])
+            per_seed = ", ".join(f"{r[-1]:.2f}" for _, r in curves)
+            lines.append(f"| {task} | `{method}` | {_fmt_runs(curves)} | {last3:.2f} | {paper_txt} | {per_seed} |")
+    return "\n".join(lines)
+
+
+def plot(task: str) -> Path | None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    found = runs(task)
+    if not found:
+        return None
+    fig, ax = plt.subplots(figsize=(7.5, 4.4), dpi=110)
+    for method in sorted(found, key=_key):
+        curves = found[method]
+        steps = sorted(set.intersection(*(set(s) for s, _ in curves)))
+        rates = np.array([[r[s.index(x)] for x in steps] for s, r in curves])
+        (line,) = ax.plot(steps, rates.mean(axis=0), lw=2, label=f"{method} ({len(curves)} seeds)")
+        ax.fill_between(steps, rates.min(axis=0), rates.max(axis=0), color=line.get_color(), alpha=0.15)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("success rate (deterministic policy, 50 episodes)")
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"metaworld/{task} — mean over seeds, shaded min–max", fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    out = RESULTS / f"{task}.png"
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def main() -> int:
+    text = (
+        "# Table 1 at the paper's budgets (generated by `python benchmarks/table1_report.py`)\n\n"
+        "Final success rate of the deterministic policy over 50 evaluation episodes / iterations to converge "
+        "(the first evaluation from which every 3-evaluation mean stays within 0.05 of the final rate), "
+        "mean over the seeds present. Paper: Table 1 of Bujalance & Moutarde (2023). "
+        "A `-fixedgoal` suffix: the fixed-goal form (`num_goals=1, goal_seed=0`).\n\n" + table() + "\n"
+    )
+    (RESULTS / "TABLE1.md").write_text(text)
+    print(text)
+    for task in TASKS:
+        out = plot(task)
+        if out:
+            print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
