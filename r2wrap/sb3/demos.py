@@ -106,6 +106,9 @@ def add_demonstrations(
         InvalidParameterError: a bonus given for an R² buffer, bad L/b/mode, more demos than the buffer holds,
             non-finite rewards.
     """
+    store = getattr(buffer, "demo_store", None)
+    if callable(store):  # a demo-mixing buffer keeps its demonstrations apart (r2wrap/sb3/demo_mix.py)
+        buffer, demos = store(demos)
     if not isinstance(buffer, ReplayBuffer) or isinstance(buffer, DictReplayBuffer):
         raise InvalidParameterError(
             "`buffer` should be an SB3 ReplayBuffer with array observations (ReplayBuffer, NStepReplayBuffer, "
