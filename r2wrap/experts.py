@@ -1,7 +1,11 @@
-"""Scripted experts for every Meta-World v3 task, built on ``metaworld.policies``."""
+"""Scripted experts of every task, by suite (Meta-World's are built on ``metaworld.policies``).
+
+:func:`for_task` dispatches on the task's prefix through :data:`FACTORIES`; a new suite is one line there.
+"""
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from typing import Any
@@ -12,8 +16,15 @@ from numpy.typing import ArrayLike, NDArray
 from r2wrap._deps import require
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.names import metaworld_name
+from r2wrap.tasks.registry import resolve_task
 
-__all__ = ["Expert", "for_task"]
+__all__ = ["FACTORIES", "Expert", "for_task"]
+
+#: The expert of each suite, ``"module:callable"`` built as ``callable(task, noise=, seed=)`` and
+#: imported on first use. Other suites' go after ``metaworld``.
+FACTORIES: dict[str, str] = {
+    "metaworld": "r2wrap.experts:Expert",
+}
 
 
 class Expert:
@@ -51,7 +62,11 @@ class Expert:
 
 
 def for_task(task: str, noise: float = 0.0, seed: int | None = None) -> Callable[[ArrayLike], NDArray[np.float32]]:
-    """The scripted expert of a Meta-World v3 task, as a function ``obs -> action``.
+    """The scripted expert of a task, as a function ``obs -> action``.
+
+    Note:
+        The expert comes from the task's suite (:data:`FACTORIES`): for Meta-World, its scripted
+        policy (:class:`Expert`). Each expert has a ``rng`` attribute, the generator of its noise.
 
     Example:
         >>> from r2wrap.tasks import make_env
@@ -72,6 +87,9 @@ def for_task(task: str, noise: float = 0.0, seed: int | None = None) -> Callable
 
     Raises:
         InvalidParameterError: an unknown task or a negative noise.
-        DependencyNotInstalled: Meta-World is not installed.
+        DependencyNotInstalled: the suite's simulator is not installed.
     """
-    return Expert(task, noise=noise, seed=seed)
+    name = resolve_task(task)
+    module, _, attr = FACTORIES[name.split("/", 1)[0]].partition(":")
+    factory = getattr(importlib.import_module(module), attr)
+    return factory(name, noise=noise, seed=seed)  # type: ignore[no-any-return]

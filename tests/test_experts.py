@@ -7,13 +7,13 @@ import pytest
 
 from r2wrap import InvalidParameterError
 from r2wrap.experts import Expert, for_task
-from r2wrap.tasks import TASKS, make_env
+from r2wrap.tasks import METAWORLD, make_env
 
 policies = pytest.importorskip("metaworld.policies")
 pytestmark = pytest.mark.filterwarnings("ignore:Constant")
 
 
-@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("task", METAWORLD.tasks)
 def test_every_task_has_an_expert(task: str) -> None:
     action = for_task(task)(np.zeros(39, dtype=np.float32))
     assert action.shape == (4,) and action.dtype == np.float32

@@ -12,7 +12,18 @@ import pytest
 
 from r2wrap import InvalidParameterError, RewardRelabelWrapper
 from r2wrap.experts import for_task
-from r2wrap.tasks import EPISODE_LIMITS, METAWORLD_V3, TASKS, episode_limit, gym_id, make_env, resolve_task
+from r2wrap.tasks import (
+    EPISODE_LIMITS,
+    METAWORLD,
+    METAWORLD_V3,
+    SUITES,
+    TASKS,
+    episode_limit,
+    gym_id,
+    make_env,
+    resolve_task,
+    suite_of,
+)
 from r2wrap.tasks.metaworld_env import MetaWorldTask
 
 metaworld = pytest.importorskip("metaworld")
@@ -29,12 +40,13 @@ def _goals(env: gym.Env, n: int, seed: int | None = None) -> np.ndarray:
 def test_names_are_metaworld_v3() -> None:
     assert set(METAWORLD_V3) == set(metaworld.env_dict.ALL_V3_ENVIRONMENTS)
     assert set(METAWORLD_V3) == set(policies.ENV_POLICY_MAP)
-    assert len(TASKS) == 50 and all(t.startswith("metaworld/") for t in TASKS)
+    assert len(METAWORLD.tasks) == 50 and all(t.startswith("metaworld/") for t in METAWORLD.tasks)
+    assert TASKS[:50] == METAWORLD.tasks
     assert set(EPISODE_LIMITS) == set(METAWORLD_V3)
     assert all(150 <= v <= 500 for v in EPISODE_LIMITS.values())
 
 
-@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("task", METAWORLD.tasks)
 def test_every_task_builds_and_steps(task: str) -> None:
     env = make_env(task, seed=0)
     assert env.spec is not None and env.spec.id == gym_id(task)
@@ -193,3 +205,31 @@ def test_import_r2wrap_without_metaworld() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert 'pip install "r2wrap[metaworld]"' in out.stdout
+
+
+def test_suites_dispatch_on_the_prefix() -> None:
+    assert next(iter(SUITES)) == "metaworld" and set(TASKS) == {t for s in SUITES.values() for t in s.tasks}
+    assert len(set(TASKS)) == len(TASKS)
+    for task in TASKS:
+        suite = suite_of(task)
+        assert task.startswith(f"{suite.prefix}/") and gym_id(task).startswith(suite.gym_prefix)
+        assert gym.spec(gym_id(task)).entry_point == suite.entry_point
+        assert gym.spec(gym_id(task)).max_episode_steps == episode_limit(task)
+    with pytest.raises(InvalidParameterError, match="unknown task 'nosuite/reach-v3'; closest: metaworld/reach-v3"):
+        suite_of("nosuite/reach-v3")
+
+
+def test_metaworld_spec_unchanged() -> None:
+    # The shipped datasets store this spec; a change would change their metadata.json bytes.
+    assert json.loads(gym.spec("r2wrap/MetaWorld-reach-v3").to_json()) == {
+        "id": "r2wrap/MetaWorld-reach-v3",
+        "entry_point": "r2wrap.tasks.metaworld_env:MetaWorldTask",
+        "reward_threshold": None,
+        "nondeterministic": False,
+        "max_episode_steps": 150,
+        "order_enforce": True,
+        "disable_env_checker": False,
+        "kwargs": {"task": "reach-v3"},
+        "additional_wrappers": [],
+        "vector_entry_point": None,
+    }

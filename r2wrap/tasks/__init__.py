@@ -1,29 +1,34 @@
-"""Meta-World v3 tasks in R² form, registered with Gymnasium under string entry points.
+"""The tasks in R² form, by suite, registered with Gymnasium under string entry points.
 
-``import r2wrap.tasks`` registers ``r2wrap/MetaWorld-<task>`` for every v3 task without importing
-Meta-World; building one (:func:`make_env`, ``gym.make``) needs ``pip install "r2wrap[metaworld]"``.
+``import r2wrap.tasks`` registers every task (``r2wrap/MetaWorld-<task>`` for the 50 Meta-World v3
+tasks) without importing a simulator; building one (:func:`make_env`, ``gym.make``) needs its
+suite's extra: ``pip install "r2wrap[metaworld]"``.
 
 Example:
     >>> import gymnasium as gym
     >>> import r2wrap.tasks
-    >>> len(r2wrap.tasks.TASKS), "r2wrap/MetaWorld-sweep-into-v3" in gym.registry
+    >>> len(r2wrap.tasks.METAWORLD.tasks), "r2wrap/MetaWorld-sweep-into-v3" in gym.registry
     (50, True)
 """
 
 from __future__ import annotations
 
-from r2wrap.tasks.names import EPISODE_LIMITS, METAWORLD_V3, TASKS, episode_limit, gym_id, resolve_task
-from r2wrap.tasks.registry import make_env, register_tasks
+from r2wrap.tasks.names import EPISODE_LIMITS, METAWORLD, METAWORLD_V3, Suite
+from r2wrap.tasks.registry import SUITES, TASKS, episode_limit, gym_id, make_env, register_tasks, resolve_task, suite_of
 
 __all__ = [
     "EPISODE_LIMITS",
+    "METAWORLD",
     "METAWORLD_V3",
+    "SUITES",
     "TASKS",
+    "Suite",
     "episode_limit",
     "gym_id",
     "make_env",
     "register_tasks",
     "resolve_task",
+    "suite_of",
 ]
 
 register_tasks()

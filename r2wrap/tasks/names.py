@@ -1,20 +1,67 @@
-"""Task names, their Gymnasium ids and episode limits (no Meta-World import needed)."""
+"""The task suites (names, Gymnasium ids, episode limits, entry points) and Meta-World's names.
+
+A suite is one family of tasks under one prefix (``metaworld/``, ``pybullet/``, ``robotics/``): a
+:class:`Suite` declares its task names with their time limits, the Gymnasium id prefix and the
+string entry point of its env class. :data:`r2wrap.tasks.registry.SUITES` lists the suites; nothing
+here imports a simulator.
+"""
 
 from __future__ import annotations
 
-import difflib
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 from r2wrap.errors import InvalidParameterError
 
-__all__ = [
-    "EPISODE_LIMITS",
-    "METAWORLD_V3",
-    "TASKS",
-    "episode_limit",
-    "gym_id",
-    "metaworld_name",
-    "resolve_task",
-]
+__all__ = ["EPISODE_LIMITS", "METAWORLD", "METAWORLD_V3", "Suite", "metaworld_name"]
+
+
+@dataclass(frozen=True)
+class Suite:
+    """One family of tasks: its prefix, task names, time limits and Gymnasium registration.
+
+    Note:
+        The env class named by ``entry_point`` is built as ``cls(task=<name>, **env_options)`` (the
+        name without the prefix) and must have ``seed(seed)``, which seeds the task without
+        resetting (:func:`r2wrap.tasks.make_env` calls it). ``max_episode_steps`` is always an
+        option (the Gymnasium ``TimeLimit``); the others are ``env_options``.
+
+    Example:
+        >>> METAWORLD.tasks[:2], METAWORLD.gym_id("reach-v3"), METAWORLD.limits["reach-v3"]
+        (('metaworld/assembly-v3', 'metaworld/basketball-v3'), 'r2wrap/MetaWorld-reach-v3', 150)
+
+    Args:
+        prefix: the names' prefix without the slash (``"metaworld"``).
+        limits: task name (without the prefix) -> time limit in steps, in listing order.
+        gym_prefix: the Gymnasium id of a task is ``gym_prefix + name``.
+        entry_point: ``"module:Class"`` of the env (a string, so ``env.spec`` serializes).
+        env_options: the keyword options of :func:`~r2wrap.tasks.make_env` that go to the env class.
+        bare_names: whether a name without the prefix resolves to this suite (Meta-World's do).
+        requirement: the extra that installs the simulator (``pip install "r2wrap[<extra>]"``).
+    """
+
+    prefix: str
+    limits: Mapping[str, int]
+    gym_prefix: str
+    entry_point: str
+    env_options: tuple[str, ...]
+    bare_names: bool = False
+    requirement: str = ""
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The task names without the prefix, in listing order."""
+        return tuple(self.limits)
+
+    @property
+    def tasks(self) -> tuple[str, ...]:
+        """The full task names, ``"<prefix>/<name>"``."""
+        return tuple(f"{self.prefix}/{name}" for name in self.limits)
+
+    def gym_id(self, name: str) -> str:
+        """The Gymnasium id of the task ``name`` (without the prefix)."""
+        return f"{self.gym_prefix}{name}"
+
 
 #: Meta-World 3.1.1's v3 task names (``metaworld.env_dict.ALL_V3_ENVIRONMENTS``; a test checks the two agree).
 METAWORLD_V3: tuple[str, ...] = (
@@ -70,9 +117,6 @@ METAWORLD_V3: tuple[str, ...] = (
     "window-close-v3",
 )
 
-#: The names r2wrap accepts, ``"metaworld/<task>"`` (the bare Meta-World name works too).
-TASKS: tuple[str, ...] = tuple(f"metaworld/{name}" for name in METAWORLD_V3)
-
 #: Steps before the time limit truncates an episode. Most tasks get 150; a task whose scripted expert
 #: needed more than 120 steps in the measurement (datasets/measure_episode_limits.py, 50 episodes a
 #: task, seed 0) gets 1.25x its longest successful episode rounded up to 50, at most Meta-World's 500.
@@ -95,51 +139,31 @@ EPISODE_LIMITS: dict[str, int] = {
 }
 
 
+#: The Meta-World v3 suite: ``metaworld/<task>`` (the bare Meta-World name works too).
+METAWORLD = Suite(
+    prefix="metaworld",
+    limits=EPISODE_LIMITS,
+    gym_prefix="r2wrap/MetaWorld-",
+    entry_point="r2wrap.tasks.metaworld_env:MetaWorldTask",
+    env_options=("num_goals", "goal_seed", "render_mode", "camera_name", "camera_id", "width", "height"),
+    bare_names=True,
+    requirement="metaworld",
+)
+
+
 def metaworld_name(task: str) -> str:
-    """The Meta-World name (``"reach-v3"``) of an accepted task name; see :func:`resolve_task`."""
-    return resolve_task(task).removeprefix("metaworld/")
-
-
-def resolve_task(task: object) -> str:
-    """Return the canonical name (``"metaworld/reach-v3"``) of ``task``.
+    """The Meta-World name (``"reach-v3"``) of a Meta-World task name.
 
     Example:
-        >>> resolve_task("reach-v3")
-        'metaworld/reach-v3'
-        >>> resolve_task("metaworld/rech-v3")
-        Traceback (most recent call last):
-        ...
-        r2wrap.errors.InvalidParameterError: unknown task 'metaworld/rech-v3'; closest: metaworld/reach-v3, ...
+        >>> metaworld_name("metaworld/reach-v3"), metaworld_name("reach-v3")
+        ('reach-v3', 'reach-v3')
 
     Raises:
-        InvalidParameterError: an unknown name; the message lists close matches first, then every task.
+        InvalidParameterError: an unknown task, or one of another suite.
     """
-    if isinstance(task, str):
-        name = task if task.startswith("metaworld/") else f"metaworld/{task}"
-        if name in TASKS:
-            return name
-    bare = str(task).rsplit("/", 1)[-1]
-    close = [f"metaworld/{t}" for t in difflib.get_close_matches(bare, METAWORLD_V3, n=3, cutoff=0.6)]
-    rest = [t for t in TASKS if t not in close]
-    head = f"closest: {', '.join(close)}; " if close else ""
-    raise InvalidParameterError(f"unknown task {task!r}; {head}valid tasks: {', '.join(rest)}")
+    from r2wrap.tasks.registry import resolve_task  # the registry imports this module
 
-
-def gym_id(task: str) -> str:
-    """The Gymnasium id a task is registered under.
-
-    Example:
-        >>> gym_id("metaworld/reach-v3")
-        'r2wrap/MetaWorld-reach-v3'
-    """
-    return f"r2wrap/MetaWorld-{metaworld_name(task)}"
-
-
-def episode_limit(task: str) -> int:
-    """The time limit of ``task`` in steps.
-
-    Example:
-        >>> episode_limit("metaworld/reach-v3")
-        150
-    """
-    return EPISODE_LIMITS[metaworld_name(task)]
+    name = resolve_task(task)
+    if not name.startswith("metaworld/"):
+        raise InvalidParameterError(f"{task!r} is not a Meta-World task; valid: {', '.join(METAWORLD.tasks)}")
+    return name.removeprefix("metaworld/")

@@ -1,27 +1,43 @@
-"""Gymnasium registration of every task, and :func:`make_env`, which returns it in R² form."""
+"""The suites of tasks, their Gymnasium registration, and :func:`make_env`, which returns a task in R² form.
+
+A suite (:class:`~r2wrap.tasks.names.Suite`) is one line of :data:`SUITES`; every function here
+dispatches on a task name's prefix (``metaworld/``, ``pybullet/``, ...).
+"""
 
 from __future__ import annotations
 
+import difflib
 from typing import Any
 
 import gymnasium as gym
 
 from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks.names import EPISODE_LIMITS, METAWORLD_V3, episode_limit, gym_id, resolve_task
+from r2wrap.tasks.names import METAWORLD, Suite
 from r2wrap.wrapper import RewardRelabelWrapper
 
-__all__ = ["ENV_OPTIONS", "WRAPPER_OPTIONS", "make_env", "register_tasks"]
+__all__ = [
+    "ENV_OPTIONS",
+    "SUITES",
+    "TASKS",
+    "WRAPPER_OPTIONS",
+    "episode_limit",
+    "gym_id",
+    "make_env",
+    "register_tasks",
+    "resolve_task",
+    "suite_of",
+]
 
-#: Options of :func:`make_env` that go to the env (``gym.make``).
-ENV_OPTIONS: tuple[str, ...] = (
-    "num_goals",
-    "render_mode",
-    "camera_name",
-    "camera_id",
-    "width",
-    "height",
-    "max_episode_steps",
-)
+#: Every suite by prefix, in listing order. A new suite is one entry here (and one in
+#: ``r2wrap.experts``); ``pybullet/`` and then ``robotics/`` (Gymnasium-Robotics Fetch) go after ``metaworld``.
+SUITES: dict[str, Suite] = {suite.prefix: suite for suite in (METAWORLD,)}
+
+#: The names r2wrap accepts, ``"<suite>/<task>"`` (a bare Meta-World name works too).
+TASKS: tuple[str, ...] = tuple(task for suite in SUITES.values() for task in suite.tasks)
+
+#: Options of :func:`make_env` that go to a Meta-World env (``gym.make``); see ``Suite.env_options``
+#: for the other suites'.
+ENV_OPTIONS: tuple[str, ...] = (*METAWORLD.env_options, "max_episode_steps")
 #: Options of :func:`make_env` that go to :class:`~r2wrap.RewardRelabelWrapper`.
 WRAPPER_OPTIONS: tuple[str, ...] = (
     "success_reward",
@@ -34,37 +50,96 @@ WRAPPER_OPTIONS: tuple[str, ...] = (
     "mode",
 )
 
-_ENTRY_POINT = "r2wrap.tasks.metaworld_env:MetaWorldTask"
+
+def resolve_task(task: object) -> str:
+    """Return the canonical name (``"metaworld/reach-v3"``) of ``task``.
+
+    Example:
+        >>> resolve_task("reach-v3"), resolve_task("metaworld/push-v3")
+        ('metaworld/reach-v3', 'metaworld/push-v3')
+        >>> resolve_task("metaworld/rech-v3")
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: unknown task 'metaworld/rech-v3'; closest: metaworld/reach-v3, ...
+
+    Raises:
+        InvalidParameterError: an unknown name; the message lists close matches first, then every task.
+    """
+    if isinstance(task, str):
+        if task in TASKS:
+            return task
+        for suite in SUITES.values():
+            if suite.bare_names and task in suite.limits:
+                return f"{suite.prefix}/{task}"
+    text = str(task)
+    prefix, _, bare = text.rpartition("/")
+    pool = [t for t in TASKS if not prefix or t.startswith(f"{prefix}/")] or list(TASKS)
+    by_bare = {t.rsplit("/", 1)[-1]: t for t in pool}
+    close = [by_bare[b] for b in difflib.get_close_matches(bare, list(by_bare), n=3, cutoff=0.6)]
+    rest = [t for t in TASKS if t not in close]
+    head = f"closest: {', '.join(close)}; " if close else ""
+    raise InvalidParameterError(f"unknown task {task!r}; {head}valid tasks: {', '.join(rest)}")
+
+
+def suite_of(task: str) -> Suite:
+    """The suite of a task name.
+
+    Example:
+        >>> suite_of("reach-v3").prefix, suite_of("metaworld/push-v3").gym_prefix
+        ('metaworld', 'r2wrap/MetaWorld-')
+
+    Raises:
+        InvalidParameterError: an unknown task.
+    """
+    return SUITES[resolve_task(task).split("/", 1)[0]]
+
+
+def gym_id(task: str) -> str:
+    """The Gymnasium id a task is registered under.
+
+    Example:
+        >>> gym_id("metaworld/reach-v3")
+        'r2wrap/MetaWorld-reach-v3'
+    """
+    name = resolve_task(task)
+    return suite_of(name).gym_id(name.split("/", 1)[1])
+
+
+def episode_limit(task: str) -> int:
+    """The time limit of ``task`` in steps.
+
+    Example:
+        >>> episode_limit("metaworld/reach-v3")
+        150
+    """
+    name = resolve_task(task)
+    return suite_of(name).limits[name.split("/", 1)[1]]
 
 
 def register_tasks() -> None:
-    """Register ``r2wrap/MetaWorld-<task>`` for every Meta-World v3 task (idempotent, no Meta-World import).
+    """Register every task of :data:`SUITES` with Gymnasium (idempotent, no simulator import).
 
-    The entry point is a string, so ``env.spec.to_json()`` works and Minari can record the env and
+    The entry points are strings, so ``env.spec.to_json()`` works and Minari can record the env and
     rebuild it with ``recover_environment()`` (``Meta-World/MT1``'s entry point is a lambda).
     """
-    for name in METAWORLD_V3:
-        env_id = f"r2wrap/MetaWorld-{name}"
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point=_ENTRY_POINT,
-                kwargs={"task": name},
-                max_episode_steps=EPISODE_LIMITS[name],
-            )
+    for suite in SUITES.values():
+        for name, steps in suite.limits.items():
+            env_id = suite.gym_id(name)
+            if env_id not in gym.registry:
+                gym.register(id=env_id, entry_point=suite.entry_point, kwargs={"task": name}, max_episode_steps=steps)
 
 
 def make_env(task: str, seed: int | None = None, **options: Any) -> gym.Env[Any, Any]:
-    """Build a Meta-World v3 task in R² form: sparse R on success, the episode ends on success.
+    """Build a task in R² form: sparse R on success, the episode ends on success.
 
     Note:
-        The env is ``gym.make("r2wrap/MetaWorld-<task>")`` (time limit :func:`episode_limit`) wrapped
-        in :class:`~r2wrap.RewardRelabelWrapper`; ``env.spec`` records both, so
-        ``gym.make(env.spec)`` (and a Minari dataset's ``recover_environment()``) rebuilds the same
-        env. ``seed`` seeds the goal stream and the action space without resetting: the first
-        ``reset()`` then equals ``reset(seed=seed)``, and the same seed gives the same goals and
-        observations. Success does not persist on every task (``sweep-into-v3`` loses it a step
-        later), which is one reason the episode ends on the first success.
+        The env is ``gym.make(gym_id(task))`` (time limit :func:`episode_limit`) wrapped in
+        :class:`~r2wrap.RewardRelabelWrapper`; ``env.spec`` records both, so ``gym.make(env.spec)``
+        (and a Minari dataset's ``recover_environment()``) rebuilds the same env. ``seed`` seeds
+        the goal stream and the action space without resetting: the first ``reset()`` then equals
+        ``reset(seed=seed)``, and the same seed gives the same goals and observations. Success does
+        not persist on every task (``sweep-into-v3`` loses it a step later), which is one reason the
+        episode ends on the first success.
 
     Example:
         >>> env = make_env("metaworld/reach-v3", seed=0)
@@ -76,24 +151,27 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> gym.Env[Any,
         (0.0, False)
 
     Args:
-        task: a name of :data:`~r2wrap.tasks.TASKS` (``"metaworld/reach-v3"``; ``"reach-v3"`` works too).
+        task: a name of :data:`TASKS` (``"metaworld/reach-v3"``; ``"reach-v3"`` works too).
         seed: seeds the goals, object positions and ``action_space`` (None: fresh entropy).
-        **options: for the env: ``num_goals``, ``render_mode``, ``camera_name``, ``camera_id``,
-            ``width``, ``height``, ``max_episode_steps``; for the wrapper: ``success_reward`` (R,
-            default 100), ``terminate_on_success``, ``keep_env_reward``, ``horizon``, ``bonus``,
+        **options: for the env: ``max_episode_steps`` and the suite's options (Meta-World:
+            ``num_goals``, ``render_mode``, ``camera_name``, ``camera_id``, ``width``, ``height``;
+            PyBullet: ``render_mode``, ``width``, ``height``); for the wrapper: ``success_reward``
+            (R, default 100), ``terminate_on_success``, ``keep_env_reward``, ``horizon``, ``bonus``,
             ``gamma``, ``schedule``, ``mode``.
 
     Raises:
         InvalidParameterError: an unknown task (close matches are listed first) or option.
-        DependencyNotInstalled: Meta-World is not installed.
+        DependencyNotInstalled: the suite's simulator is not installed.
     """
     name = resolve_task(task)
-    unknown = sorted(set(options) - set(ENV_OPTIONS) - set(WRAPPER_OPTIONS))
+    suite = suite_of(name)
+    env_options = (*suite.env_options, "max_episode_steps")
+    unknown = sorted(set(options) - set(env_options) - set(WRAPPER_OPTIONS))
     if unknown:
         raise InvalidParameterError(
-            f"unknown option(s) {unknown} for make_env; valid: {', '.join(ENV_OPTIONS + WRAPPER_OPTIONS)}"
+            f"unknown option(s) {unknown} for make_env({name!r}); valid: {', '.join(env_options + WRAPPER_OPTIONS)}"
         )
-    env_kwargs = {k: v for k, v in options.items() if k in ENV_OPTIONS}
+    env_kwargs = {k: v for k, v in options.items() if k in env_options}
     wrapper_kwargs = {k: v for k, v in options.items() if k in WRAPPER_OPTIONS}
     steps = env_kwargs.setdefault("max_episode_steps", episode_limit(name))
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
