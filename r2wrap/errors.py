@@ -12,6 +12,7 @@ __all__ = [
     "DependencyNotInstalled",
     "InvalidParameterError",
     "MissingSuccessSignalError",
+    "NoDemonstrationsError",
     "R2Error",
     "SpaceMismatchError",
 ]
@@ -48,4 +49,11 @@ class CorruptDatasetError(R2Error):
     """A dataset file is missing, unreadable, or holds arrays other than its metadata's digest says.
 
     The message names the file and what differs.
+    """
+
+
+class NoDemonstrationsError(R2Error, RuntimeError):
+    """A learner or buffer was asked for demonstration rows before any demonstrations were written.
+
+    The message says how to give them (or how to turn the demonstration share off).
     """
