@@ -24,10 +24,16 @@ class BonusSchedule:
     """The bonus R² writes at the current point of training.
 
     ``value = bonus · (1 − ζ) · decay_factor`` where ζ is the success rate over the last ``window``
-    recorded episodes (0 before any) and ``decay_factor`` falls linearly from 1 to 0 over
-    ``decay_episodes`` episodes once ζ has not improved for ``patience`` episodes.
+    episodes and ``decay_factor`` falls linearly from 1 to 0 over ``decay_episodes`` episodes once ζ
+    has not improved for ``patience`` episodes.
 
     Note:
+        **ζ before ``window`` episodes.** ζ always divides by ``window``: the episodes not played
+        yet count as failures (the paper's ζ is the success rate of the last 100 episodes). One early
+        success therefore gives ζ = 1/``window`` and a bonus of b·(1 − 1/``window``), not ζ = 1 and
+        a bonus of 0, which would also rewrite every stored bonus (demonstrations included) to 0
+        in :class:`r2wrap.sb3.R2ReplayBuffer`. ``benchmarks/zeta_window.py`` shows the difference
+        on drawer-close, where random exploration succeeds early.
         The plateau count starts only once ``window`` episodes have been recorded and some success
         has been seen: an agent that has never succeeded keeps its full bonus. Once the decay has
         started it runs to 0 (the paper: the final phase of training is the true sparse problem).
@@ -103,8 +109,8 @@ class BonusSchedule:
 
     @property
     def success_rate(self) -> float:
-        """ζ: the success fraction over the last ``window`` recorded episodes (0 before any)."""
-        return self._successes_in_window / len(self._recent) if self._recent else 0.0
+        """ζ: successes among the last ``window`` episodes, over ``window`` (unplayed ones count as failures)."""
+        return self._successes_in_window / self.window
 
     @property
     def decay_factor(self) -> float:

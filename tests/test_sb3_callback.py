@@ -107,7 +107,7 @@ def test_adaptive_bonus_is_b_times_one_minus_zeta() -> None:
         _, episode, t = (int(x) for x in buf.observations[row, 0, :3])
         success_step = PATTERNS[0][episode % 4]
         if success_step is not None and t + 2 == success_step:  # the bonus step, one before success
-            zeta = np.mean(outcomes) if outcomes else 0.0
+            zeta = sum(outcomes[-100:]) / 100  # unplayed episodes of the window count as failures
             assert buf.rewards[row, 0] == pytest.approx(10.0 * (1 - zeta))
         if (success_step is None and t + 1 == MAX_STEPS) or t + 1 == success_step:
             outcomes.append(success_step is not None)

@@ -101,7 +101,7 @@ def test_nstep_never_crosses_a_demo_episode() -> None:
 
 
 def test_r2_buffer_demos_follow_the_schedule() -> None:
-    buf = R2ReplayBuffer(100, OBS, ACT, horizon=2, bonus=10.0)
+    buf = R2ReplayBuffer(100, OBS, ACT, horizon=2, bonus=10.0, schedule_kwargs={"window": 4})
     add_demonstrations(buf, make_demos([4, 3], [True, False]))
     np.testing.assert_array_equal(buf.rewards[:7, 0], [0, 10, 10, 100, 0, 0, 0])
     assert buf.is_demo[:7].all() and buf.steps_to_end[:4, 0].tolist() == [-1, 2, 1, 0]
@@ -110,6 +110,15 @@ def test_r2_buffer_demos_follow_the_schedule() -> None:
     np.testing.assert_allclose(buf.rewards[:7, 0], [0, 2.5, 2.5, 100, 0, 0, 0])
     with pytest.raises(InvalidParameterError, match=r"`bonus` is set by the R2 buffer's schedule"):
         add_demonstrations(buf, make_demos([2]), bonus=3.0)
+
+
+def test_one_early_online_success_keeps_the_demo_bonus() -> None:
+    # issue 8.3: zeta over 1 of 100 episodes was 1, and the buffer rewrote the demos' bonus to 0
+    buf = R2ReplayBuffer(100, OBS, ACT, horizon=2, bonus=10.0, schedule_kwargs={"decay": False})
+    add_demonstrations(buf, make_demos([3]))
+    z, a = np.zeros((1, 3)), np.zeros((1, 2))
+    buf.add(z, z, a, np.array([100.0]), np.array([True]), [{"is_success": True}])
+    np.testing.assert_allclose(buf.rewards[:4, 0], [10 * 0.99, 10 * 0.99, 100, 100])
 
 
 def test_r2_nstep_buffer_accepts_demos() -> None:

@@ -102,3 +102,23 @@ def test_bad_inputs(kwargs: dict, match: str) -> None:
 def test_bad_state_names_missing_key() -> None:
     with pytest.raises(InvalidParameterError, match="'recent'"):
         BonusSchedule(1.0).load_state_dict({k: v for k, v in BonusSchedule(1.0).state_dict().items() if k != "recent"})
+
+
+def test_zeta_counts_unplayed_episodes_as_failures() -> None:
+    # issue 8.3: one early success over a 100-episode window is zeta = 1/100, not 1 (which wiped the bonus)
+    s = BonusSchedule(10.0, window=100, decay=False)
+    s.record(True)
+    assert s.success_rate == pytest.approx(0.01)
+    assert s.value == pytest.approx(9.9)
+    s.record_many([False, True])
+    assert s.success_rate == pytest.approx(0.02) and s.value == pytest.approx(9.8)
+
+
+def test_zeta_reference_loop_over_a_partly_filled_window() -> None:
+    outcomes = [True, False, False, True, True, False, True, True, True, True, False, True]
+    s = BonusSchedule(10.0, window=5, decay=False)
+    for k, outcome in enumerate(outcomes):
+        s.record(outcome)
+        last = outcomes[max(0, k + 1 - 5) : k + 1]
+        assert s.success_rate == pytest.approx(sum(last) / 5)
+        assert s.value == pytest.approx(10.0 * (1 - sum(last) / 5))

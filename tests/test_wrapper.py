@@ -76,8 +76,9 @@ def test_env_without_success_signal_errors_on_first_step() -> None:
 def test_private_schedule_counts_episodes() -> None:
     env = RewardRelabelWrapper(TaggedEnv(success_at=[2, None], max_episode_steps=3), bonus=10.0)
     infos = [run_episode(env)[3]["r2"] for _ in range(4)]
-    assert [i["success_rate"] for i in infos] == [0.0, 1.0, 0.5, pytest.approx(2 / 3)]
-    assert [i["bonus"] for i in infos] == [10.0, 0.0, 5.0, 0.0]
+    # zeta over the window of 100: the episodes not played yet count as failures
+    assert [i["success_rate"] for i in infos] == pytest.approx([0.0, 0.01, 0.01, 0.02])
+    assert [i["bonus"] for i in infos] == pytest.approx([10.0, 0.0, 9.9, 0.0])
     assert env.owns_schedule and env.schedule.episodes == 4
 
 

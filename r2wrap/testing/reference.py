@@ -109,8 +109,9 @@ class _ReferenceSchedule:
         self.decay_start: int | None = None
 
     def rate(self) -> float:
+        # the last `window` episodes, the ones not played yet counted as failures
         recent = self.outcomes[-self.window :]
-        return sum(recent) / len(recent) if recent else 0.0
+        return sum(recent) / self.window
 
     def value(self) -> float:
         factor = 1.0
@@ -145,10 +146,11 @@ def reference_bonuses(
 ) -> tuple[dict[tuple[int, int], float], float]:
     """The bonus each episode gets when it ends, frozen then, and the schedule's value after ``n_steps``.
 
-    ``value = bonus · (1 − ζ) · decay_factor`` (no (1 − ζ) when not adaptive), ζ the success
-    fraction of the last ``window`` ended episodes (0 before any); with ``decay`` the factor falls
-    linearly from 1 to 0 over ``decay_episodes`` episodes once ζ (over a full window, after some
-    success) has not improved for ``patience`` episodes. Episodes ending in the same step all get the
+    ``value = bonus · (1 − ζ) · decay_factor`` (no (1 − ζ) when not adaptive), ζ the successes
+    among the last ``window`` ended episodes over ``window`` (episodes not played yet are
+    failures); with ``decay`` the factor falls linearly from 1 to 0 over ``decay_episodes``
+    episodes once ζ (over a full window, after some success) has not improved for ``patience``
+    episodes. Episodes ending in the same step all get the
     value from before any of them is counted (``shared=True``: a batch step, SB3's callback), or each
     the value after the ones of lower sub-env index (``shared=False``: one ``push`` per sub-env).
 
