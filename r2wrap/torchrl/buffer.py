@@ -1,0 +1,354 @@
+"""``R2ReplayBuffer``: a TorchRL ``TensorDictReplayBuffer`` that adds the current R² bonus at sample time."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.transforms import Transform
+
+from r2wrap.bound import validate_gamma, validate_horizon
+from r2wrap.episodes import make_schedule
+from r2wrap.errors import InvalidParameterError
+from r2wrap.relabel import Mode, validate_mode
+from r2wrap.schedule import BonusSchedule
+from r2wrap.torchrl._batch import REWARD_KEY, Steps, read_steps, validate_key
+
+__all__ = ["DEMO_KEY", "RAW_REWARD_KEY", "STEPS_KEY", "R2Bonus", "R2ReplayBuffer"]
+
+#: Stored per transition: its distance to the success step (0 there, -1 when it gets no bonus).
+STEPS_KEY = ("r2", "steps_to_end")
+#: Stored per transition: whether it is a demonstration.
+DEMO_KEY = ("r2", "is_demo")
+#: Written into each sampled batch: the reward before the bonus.
+RAW_REWARD_KEY = ("r2", "raw_reward")
+
+
+class R2Bonus(Transform):
+    """A sample-time transform: ``("next", "reward")`` gets the schedule's current bonus on the R² steps.
+
+    Note:
+        The storage keeps the env's rewards and, per transition, ``("r2", "steps_to_end")``; this
+        transform turns them into the R² reward of the batch, ``raw + b_t`` (``b_t`` with
+        ``mode="replace"``) where ``1 ≤ steps_to_end ≤ L``, ``b_t`` the schedule's value at the
+        moment of sampling, and keeps the raw reward under ``("r2", "raw_reward")``.
+        :class:`R2ReplayBuffer` puts it first in its transforms, so transforms of your own see the R²
+        reward. Batches without ``("r2", "steps_to_end")`` pass unchanged.
+
+    Args:
+        schedule: the :class:`~r2wrap.BonusSchedule` whose value is added.
+        horizon: L.
+        mode: "add" or "replace".
+    """
+
+    def __init__(self, schedule: BonusSchedule, horizon: int, mode: Mode = "add") -> None:
+        super().__init__(in_keys=[], out_keys=[])
+        self.schedule = schedule
+        self.horizon = validate_horizon(horizon)
+        self.mode = validate_mode(mode)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Write the R² reward of every row of ``tensordict``."""
+        if STEPS_KEY not in tensordict.keys(True, True) or REWARD_KEY not in tensordict.keys(True, True):
+            return tensordict
+        raw = tensordict.get(REWARD_KEY)
+        steps = tensordict.get(STEPS_KEY).reshape(raw.shape)
+        on = (steps >= 1) & (steps <= self.horizon)
+        base = torch.zeros_like(raw) if self.mode == "replace" else raw
+        tensordict.set(RAW_REWARD_KEY, raw)
+        tensordict.set(REWARD_KEY, torch.where(on, base + self.schedule.value, raw))
+        return tensordict
+
+    _call = forward
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict
+
+
+class R2ReplayBuffer(TensorDictReplayBuffer):
+    """TorchRL's ``TensorDictReplayBuffer`` with R²: successful episodes' last L steps get the current bonus.
+
+    Note:
+        ``extend`` takes collector output as it comes — ``[n_envs, T]``, or any layout with
+        ``("collector", "traj_ids")`` — and episodes that run across several ``extend`` calls. Each
+        stored transition keeps ``("r2", "steps_to_end")``: when an episode terminates in success
+        (the success key on its terminating step; a truncation never counts), its final L+1 stored
+        steps get their distance to the success step (0 on it), every other transition -1. The
+        reward stays the env's in storage; :class:`R2Bonus`, the first of the buffer's transforms,
+        adds the schedule's value *at sample time*, so the decay reaches every stored transition
+        with no rewrite. Failed, truncated and running episodes are untouched; steps the ring storage
+        overwrote before their episode ended are skipped, never mislabelled; a trajectory that stops
+        without a done (a new collector, a ``step_count`` back to 0) is abandoned, never relabelled.
+        The buffer owns the one :class:`~r2wrap.BonusSchedule`: ζ counts every env's finished
+        episodes (truncations as failures), in the order they end.
+
+        Demonstrations (:func:`r2wrap.torchrl.add_demonstrations`) live in a separate storage and are
+        never overwritten; each batch draws ``round(batch_size · demo_fraction)`` of its rows from
+        them (``demo_fraction=None``: uniformly over demos and online rows together). A mixed batch
+        holds the keys both sides hold. Sampling is uniform: TorchRL's ``PrioritizedSampler`` needs
+        its C++ extension, which the torchrl wheel for torch 2.13 (CPU) lacks.
+
+    Example:
+        >>> from tensordict import TensorDict
+        >>> rb = R2ReplayBuffer(capacity=10, horizon=2, gamma=0.95, bonus=5.0,
+        ...                     schedule_kwargs=dict(adaptive=False, decay=False))
+        >>> end = torch.tensor([False, False, False, True]).unsqueeze(-1)
+        >>> td = TensorDict({"observation": torch.arange(4.0).unsqueeze(-1), "next": {
+        ...     "reward": 100.0 * end, "done": end, "terminated": end, "is_success": end}}, [4])
+        >>> _ = rb.extend(td)
+        >>> rb.labelled_rewards().tolist()
+        [0.0, 5.0, 5.0, 100.0]
+
+    Args:
+        capacity: the online storage size (a ``LazyTensorStorage``); or give ``storage``.
+        gamma: the learner's discount, for the bound of eq. (1) (required).
+        horizon: L.
+        bonus: b (default: the largest eq. (1) allows for ``success_reward`` and ``gamma``).
+        success_reward: R.
+        schedule: a ready :class:`~r2wrap.BonusSchedule` instead of ``bonus`` and ``schedule_kwargs``.
+        mode: "add" (r + b) or "replace" (b).
+        schedule_kwargs: options of :class:`~r2wrap.BonusSchedule` (window, adaptive, decay, ...).
+        success_key: the key of the success flag (default ``("next", "is_success")``, then
+            ``("next", "success")``).
+        demo_fraction: the share of demonstration rows in each batch, in [0, 1], or None.
+        storage: a 1-d TorchRL storage instead of ``capacity``.
+        **kwargs: passed to ``TensorDictReplayBuffer`` (``batch_size``, ``sampler``, ``transform``, ...).
+
+    Raises:
+        InvalidParameterError: no ``gamma``, both or neither of ``capacity`` and ``storage``, a storage
+            with more than one dim, a bad L, b, mode, key or ``demo_fraction``.
+        BonusAboveBoundError: b above eq. (1).
+    """
+
+    def __init__(
+        self,
+        *,
+        capacity: int | None = None,
+        gamma: float | None = None,
+        horizon: int = 5,
+        bonus: float | None = None,
+        success_reward: float = 100.0,
+        schedule: BonusSchedule | None = None,
+        mode: Mode = "add",
+        schedule_kwargs: dict[str, Any] | None = None,
+        success_key: Any = None,
+        demo_fraction: float | None = None,
+        storage: Any = None,
+        **kwargs: Any,
+    ) -> None:
+        if gamma is None:
+            raise InvalidParameterError(
+                "`gamma` is required: pass the learner's discount (the bound of eq. (1) depends on it). Received None"
+            )
+        self.gamma = validate_gamma(gamma)
+        self.horizon = validate_horizon(horizon)
+        self.mode = validate_mode(mode)
+        self.success_key = None if success_key is None else validate_key("success_key", success_key)
+        self.demo_fraction = _fraction(demo_fraction)
+        self.schedule = make_schedule(schedule, bonus, self.horizon, success_reward, gamma, **(schedule_kwargs or {}))
+        self.success_reward = float(success_reward)
+        storage = _storage(capacity, storage)
+        super().__init__(storage=storage, **kwargs)
+        self.insert_transform(0, R2Bonus(self.schedule, self.horizon, self.mode))
+        self.capacity = int(storage.max_size)
+        self._reset_bookkeeping()
+        self._demos: TensorDictBase | None = None
+        self._demo_generator: torch.Generator | None = kwargs.get("generator")
+
+    def _reset_bookkeeping(self) -> None:
+        # stamp[row]: the write count that last wrote storage row `row` (-1: never). A remembered
+        # (row, count) pair is still in the storage iff stamp[row] == count.
+        self._stamp = np.full(self.capacity, -1, dtype=np.int64)
+        self.writes = 0  # rows ever written by extend
+        # The running episode of each stream: its last L+1 steps as (row, count) and the last count seen.
+        self._tails: dict[tuple[str, int], list[tuple[int, int]]] = {}
+        self._last_seen: dict[tuple[str, int], int] = {}
+        self.relabelled_episodes = 0
+        self.finished_episodes = 0
+
+    # -- writing online data -------------------------------------------------------------------
+    def add(self, data: TensorDictBase) -> int:  # type: ignore[override]
+        """Add one step (a tensordict with an empty batch shape) of a single env."""
+        return int(self.extend(data.unsqueeze(0)).reshape(-1)[0])
+
+    def extend(self, tensordicts: TensorDictBase, *, update_priority: bool | None = None) -> torch.Tensor:  # type: ignore[override]
+        """Write a batch (``[T]``, ``[n_envs, T]`` or collector output) and relabel the episodes it ends.
+
+        Returns:
+            The storage indices the flattened batch was written to (row-major order).
+
+        Raises:
+            InvalidParameterError: a missing reward/done key, a non-finite reward, bad shapes; nothing written.
+            MissingSuccessSignalError: no success key in the batch; nothing written.
+        """
+        if not isinstance(tensordicts, TensorDictBase):
+            raise InvalidParameterError(
+                f"`tensordicts` should be a TensorDict (collector output). Received {type(tensordicts).__name__}"
+            )
+        steps = read_steps(tensordicts, self.success_key)  # validates before anything is written
+        flat = tensordicts.reshape(-1) if tensordicts.batch_dims != 1 else tensordicts.copy()
+        reward = flat.get(REWARD_KEY)
+        flat.set(STEPS_KEY, torch.full(reward.shape, -1, dtype=torch.int64, device=reward.device))
+        flat.set(DEMO_KEY, torch.zeros(reward.shape, dtype=torch.bool, device=reward.device))
+        # A batch larger than the storage is written in pieces, so each piece's indices are distinct.
+        parts = [
+            super(R2ReplayBuffer, self).extend(flat[i : i + self.capacity], update_priority=update_priority)
+            for i in range(0, flat.shape[0], self.capacity)
+        ]
+        index = torch.cat([p.reshape(-1) for p in parts])
+        rows = index.cpu().numpy().astype(np.int64)
+        counts = self.writes + np.arange(rows.size, dtype=np.int64)
+        self._stamp[rows] = counts
+        self.writes += rows.size
+        self._relabel(steps, rows, counts)
+        return index
+
+    def _relabel(self, steps: Steps, rows: np.ndarray, counts: np.ndarray) -> None:
+        """Close the episodes this batch ends: record them in ζ, mark the successes' last L+1 steps."""
+        keep = self.horizon + 1
+        ended: list[tuple[int, int, bool, list[tuple[int, int]]]] = []  # (time, order, success, tail)
+        kind = "traj" if steps.by_traj else "env"
+        ids, first = np.unique(steps.stream, return_index=True)
+        for order, sid in enumerate(ids[np.argsort(first)].tolist()):
+            key = (kind, int(sid))
+            pos = np.flatnonzero(steps.stream == sid)
+            tail = self._tails.pop(key, [])
+            start = 0
+            for j in range(pos.size):
+                p = int(pos[j])
+                if steps.fresh is not None and steps.fresh[p] and (j > start or tail):
+                    tail, start = [], j  # a new episode began without a done: the one before is abandoned
+                if not steps.done[p]:
+                    continue
+                seg = pos[max(start, j + 1 - keep) : j + 1]
+                tail = (tail + list(zip(rows[seg].tolist(), counts[seg].tolist(), strict=True)))[-keep:]
+                ended.append((int(steps.time[p]), order, bool(steps.success[p]), tail))
+                tail, start = [], j + 1
+            seg = pos[max(start, pos.size - keep) :]
+            tail = (tail + list(zip(rows[seg].tolist(), counts[seg].tolist(), strict=True)))[-keep:]
+            if tail:
+                self._tails[key], self._last_seen[key] = tail, int(counts[pos[-1]])
+            else:
+                self._last_seen.pop(key, None)
+        self._forget_overwritten()
+        ended.sort(key=lambda e: (e[0], e[1]))
+        mark_rows: list[int] = []
+        mark_steps: list[int] = []
+        for _, _, success, tail in ended:
+            self.schedule.record(success)
+            self.finished_episodes += 1
+            if not success:
+                continue
+            self.relabelled_episodes += 1
+            for dist, (row, count) in enumerate(reversed(tail)):
+                if self._stamp[row] == count:  # still in storage: not overwritten since
+                    mark_rows.append(row)
+                    mark_steps.append(dist)
+        if mark_rows:
+            shape = self.storage[0].get(STEPS_KEY).shape  # () or (1,), as the rewards were stored
+            value = torch.as_tensor(mark_steps, dtype=torch.int64).reshape(-1, *shape)
+            self.set_at_(STEPS_KEY, value, torch.as_tensor(mark_rows))
+
+    def _forget_overwritten(self) -> None:
+        # A running trajectory none of whose steps is still stored (e.g. abandoned, its traj id never
+        # seen again) can never be relabelled: forget it, so the bookkeeping stays bounded.
+        stale = [k for k, last in self._last_seen.items() if last < self.writes - self.capacity]
+        for k in stale:
+            self._tails.pop(k, None)
+            self._last_seen.pop(k, None)
+
+    def abandon_running_episodes(self) -> None:
+        """Forget every running episode: they will never be relabelled (call it when you reset the envs).
+
+        Note:
+            A collector built anew resets its envs without a done; with trajectory ids or a
+            ``step_count`` in the batch this is detected, without either call this first.
+        """
+        self._tails.clear()
+        self._last_seen.clear()
+
+    def empty(self, empty_write_count: bool = True) -> None:
+        """Empty the online storage and its bookkeeping (demonstrations and the schedule stay)."""
+        super().empty(empty_write_count)
+        self._reset_bookkeeping()
+
+    # -- reading -------------------------------------------------------------------------------
+    def labelled_rewards(self, *, demos: bool = False) -> torch.Tensor:
+        """The R² reward, bonus now, of every stored online transition in storage order (``demos=True``:
+        of every demonstration transition, in the order written), flat."""
+        stored = self._demos if demos else (self.storage[: len(self)] if len(self) else None)
+        if stored is None:
+            return torch.zeros(0)
+        labelled = R2Bonus(self.schedule, self.horizon, self.mode)(stored.copy())
+        return labelled.get(REWARD_KEY).reshape(-1)
+
+    @property
+    def demos(self) -> TensorDictBase | None:
+        """The demonstration transitions (never overwritten), or None before any was added."""
+        return self._demos
+
+    @property
+    def num_demos(self) -> int:
+        """How many demonstration transitions the buffer holds."""
+        return 0 if self._demos is None else int(self._demos.shape[0])
+
+    def _add_demo_rows(self, rows: TensorDictBase) -> None:
+        """Append R²-marked demonstration rows (``add_demonstrations`` builds them)."""
+        old = self._demos
+        self._demos = rows if old is None else torch.cat([old, rows.select(*old.keys(True, True))])
+
+    def _demo_count(self, batch_size: int) -> int:
+        n_demo, n_online = self.num_demos, len(self)
+        if n_demo == 0:
+            return 0
+        if n_online == 0:
+            return batch_size
+        if self.demo_fraction is None:
+            p = torch.full((batch_size,), n_demo / (n_demo + n_online))
+            return int(torch.bernoulli(p, generator=self._demo_generator).sum())
+        return round(batch_size * self.demo_fraction)
+
+    def _sample(self, batch_size: int) -> tuple[Any, dict[str, Any]]:
+        if len(self) == 0 and self.num_demos == 0:
+            raise InvalidParameterError("the buffer holds no transitions yet: extend it or add demonstrations first")
+        n_demo = self._demo_count(batch_size)
+        if n_demo == 0 or self._demos is None:
+            return super()._sample(batch_size)
+        pick = torch.randint(self.num_demos, (n_demo,), generator=self._demo_generator)
+        demo = self._transform(self._demos[pick].clone())
+        demo_index = torch.full((n_demo,), -1, dtype=torch.long)  # -1: not a row of the online storage
+        if n_demo == batch_size:
+            return demo, {"index": demo_index}
+        online, info = super()._sample(batch_size - n_demo)
+        common = set(demo.keys(True, True)) & set(online.keys(True, True))
+        data = torch.cat([demo.select(*common), online.select(*common)])
+        return data, {"index": torch.cat([demo_index, torch.as_tensor(info["index"]).reshape(-1)])}
+
+
+def _fraction(value: object) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
+        raise InvalidParameterError(f"`demo_fraction` should be a number in [0, 1] or None. Received {value!r}")
+    return float(value)
+
+
+def _storage(capacity: object, storage: Any) -> Any:
+    if (capacity is None) == (storage is None):
+        raise InvalidParameterError(
+            f"pass one of `capacity` (an int >= 1) or `storage` (a TorchRL storage). "
+            f"Received capacity={capacity!r}, storage={storage!r}"
+        )
+    if storage is None:
+        if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
+            raise InvalidParameterError(f"`capacity` should be an integer >= 1. Received {capacity!r}")
+        return LazyTensorStorage(capacity)
+    if getattr(storage, "ndim", 1) != 1 or not isinstance(getattr(storage, "max_size", None), int):
+        raise InvalidParameterError(
+            "`storage` should be a 1-d TorchRL storage with a max_size (LazyTensorStorage(n), LazyMemmapStorage(n)). "
+            f"Received {storage!r}"
+        )
+    return storage
