@@ -1,4 +1,4 @@
-"""Scripted experts of every task, by suite (Meta-World's are built on ``metaworld.policies``).
+"""Scripted experts of every task, by suite: Meta-World's ``metaworld.policies``, PyBullet's waypoint plans.
 
 :func:`for_task` dispatches on the task's prefix through :data:`FACTORIES`; a new suite is one line there.
 """
@@ -21,9 +21,10 @@ from r2wrap.tasks.registry import resolve_task
 __all__ = ["FACTORIES", "Expert", "for_task"]
 
 #: The expert of each suite, ``"module:callable"`` built as ``callable(task, noise=, seed=)`` and
-#: imported on first use. Other suites' go after ``metaworld``.
+#: imported on first use. The ``robotics/`` suite's goes after ``pybullet``.
 FACTORIES: dict[str, str] = {
     "metaworld": "r2wrap.experts:Expert",
+    "pybullet": "r2wrap.tasks.pybullet.experts:WaypointExpert",
 }
 
 
@@ -65,8 +66,10 @@ def for_task(task: str, noise: float = 0.0, seed: int | None = None) -> Callable
     """The scripted expert of a task, as a function ``obs -> action``.
 
     Note:
-        The expert comes from the task's suite (:data:`FACTORIES`): for Meta-World, its scripted
-        policy (:class:`Expert`). Each expert has a ``rng`` attribute, the generator of its noise.
+        The expert comes from the task's suite (:data:`FACTORIES`): Meta-World's scripted policy
+        (:class:`Expert`) or a PyBullet waypoint plan
+        (:class:`~r2wrap.tasks.pybullet.experts.WaypointExpert`). Each has a ``rng`` attribute, the
+        generator of its noise.
 
     Example:
         >>> from r2wrap.tasks import make_env

@@ -13,6 +13,7 @@ import gymnasium as gym
 
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.names import METAWORLD, Suite
+from r2wrap.tasks.pybullet.names import PYBULLET
 from r2wrap.wrapper import RewardRelabelWrapper
 
 __all__ = [
@@ -29,8 +30,8 @@ __all__ = [
 ]
 
 #: Every suite by prefix, in listing order. A new suite is one entry here (and one in
-#: ``r2wrap.experts``); ``pybullet/`` and then ``robotics/`` (Gymnasium-Robotics Fetch) go after ``metaworld``.
-SUITES: dict[str, Suite] = {suite.prefix: suite for suite in (METAWORLD,)}
+#: ``r2wrap.experts``); the ``robotics/`` suite (Gymnasium-Robotics Fetch) goes after ``pybullet``.
+SUITES: dict[str, Suite] = {suite.prefix: suite for suite in (METAWORLD, PYBULLET)}
 
 #: The names r2wrap accepts, ``"<suite>/<task>"`` (a bare Meta-World name works too).
 TASKS: tuple[str, ...] = tuple(task for suite in SUITES.values() for task in suite.tasks)
@@ -55,8 +56,8 @@ def resolve_task(task: object) -> str:
     """Return the canonical name (``"metaworld/reach-v3"``) of ``task``.
 
     Example:
-        >>> resolve_task("reach-v3"), resolve_task("metaworld/push-v3")
-        ('metaworld/reach-v3', 'metaworld/push-v3')
+        >>> resolve_task("reach-v3"), resolve_task("pybullet/push-button-v0")
+        ('metaworld/reach-v3', 'pybullet/push-button-v0')
         >>> resolve_task("metaworld/rech-v3")
         Traceback (most recent call last):
         ...
@@ -85,8 +86,8 @@ def suite_of(task: str) -> Suite:
     """The suite of a task name.
 
     Example:
-        >>> suite_of("reach-v3").prefix, suite_of("metaworld/push-v3").gym_prefix
-        ('metaworld', 'r2wrap/MetaWorld-')
+        >>> suite_of("reach-v3").prefix, suite_of("pybullet/reach-target-v0").gym_prefix
+        ('metaworld', 'r2wrap/PyBullet-')
 
     Raises:
         InvalidParameterError: an unknown task.
@@ -98,8 +99,8 @@ def gym_id(task: str) -> str:
     """The Gymnasium id a task is registered under.
 
     Example:
-        >>> gym_id("metaworld/reach-v3")
-        'r2wrap/MetaWorld-reach-v3'
+        >>> gym_id("metaworld/reach-v3"), gym_id("pybullet/flip-switch-v0")
+        ('r2wrap/MetaWorld-reach-v3', 'r2wrap/PyBullet-flip-switch-v0')
     """
     name = resolve_task(task)
     return suite_of(name).gym_id(name.split("/", 1)[1])
@@ -109,8 +110,8 @@ def episode_limit(task: str) -> int:
     """The time limit of ``task`` in steps.
 
     Example:
-        >>> episode_limit("metaworld/reach-v3")
-        150
+        >>> episode_limit("metaworld/reach-v3"), episode_limit("pybullet/slide-block-v0")
+        (150, 150)
     """
     name = resolve_task(task)
     return suite_of(name).limits[name.split("/", 1)[1]]

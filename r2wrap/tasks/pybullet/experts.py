@@ -1,0 +1,136 @@
+"""Scripted experts of the PyBullet tasks: waypoint plans read off the observation.
+
+Like RLBench's demos, each expert follows a few waypoints (above the object, onto it, through it).
+It is a pure function of the observation (the phase is read from where the gripper and the
+objects are), so it needs no reset between episodes and a dataset's episode can be replayed from
+its seed and actions alone.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks.pybullet.names import PYBULLET_LIMITS
+from r2wrap.tasks.pybullet.robot import MAX_STEP, OBS_DIM
+
+__all__ = ["PLANS", "WaypointExpert"]
+
+Vec = NDArray[np.float64]
+_EE = slice(18, 21)  # the gripper position in an observation
+_CLOSED = -1.0  # every plan pushes with closed fingers
+
+
+def _toward(ee: Vec, goal: Vec, speed: float = 1.0) -> Vec:
+    """The (dx, dy, dz) action that moves the gripper to ``goal``: proportional, at most ``speed``."""
+    delta = (goal - ee) / MAX_STEP
+    norm = float(np.linalg.norm(delta))
+    return delta if norm <= speed else delta * (speed / norm)
+
+
+def _via(ee: Vec, goal: Vec, clearance: float, tolerance: float = 0.01) -> Vec:
+    """Go to ``goal`` from above: rise to ``clearance``, move over it, then descend."""
+    if np.linalg.norm(ee[:2] - goal[:2]) > tolerance:
+        if ee[2] < clearance - 0.01:
+            return _toward(ee, np.array([ee[0], ee[1], clearance]))
+        return _toward(ee, np.array([goal[0], goal[1], clearance]))
+    return _toward(ee, goal)
+
+
+def reach_target(obs: Vec) -> Vec:
+    """Straight to the sphere."""
+    return _toward(obs[_EE], obs[OBS_DIM : OBS_DIM + 3])
+
+
+def push_button(obs: Vec) -> Vec:
+    """Over the cap, then straight down through it."""
+    ee, cap = obs[_EE], obs[OBS_DIM : OBS_DIM + 3]
+    if np.linalg.norm(ee[:2] - cap[:2]) > 0.008:
+        return _via(ee, cap + np.array([0.0, 0.0, 0.06]), clearance=cap[2] + 0.06, tolerance=0.008)
+    return np.array([0.0, 0.0, -1.0]) + _toward(ee, np.array([cap[0], cap[1], ee[2]]))
+
+
+def flip_switch(obs: Vec) -> Vec:
+    """Beside the lever on its tilted side, below the tip, then across to the other side."""
+    ee, hinge, tip = obs[_EE], obs[OBS_DIM : OBS_DIM + 3], obs[OBS_DIM + 3 : OBS_DIM + 6]
+    height = hinge[2] + 0.05
+    in_lane = abs(ee[1] - hinge[1]) < 0.015 and abs(ee[2] - height) < 0.015
+    if in_lane and ee[0] < tip[0] + 0.06:
+        return _toward(ee, np.array([hinge[0] - 0.05, hinge[1], height]))
+    return _via(ee, np.array([tip[0] + 0.05, hinge[1], height]), clearance=tip[2] + 0.05)
+
+
+def slide_block(obs: Vec) -> Vec:
+    """Behind the block on the line from the target, down, then push along the line."""
+    ee, block, target = obs[_EE], obs[OBS_DIM : OBS_DIM + 3], obs[OBS_DIM + 3 : OBS_DIM + 6]
+    line = target[:2] - block[:2]
+    dist = float(np.linalg.norm(line))
+    u = line / max(dist, 1e-9)
+    rel = ee[:2] - block[:2]
+    along, across = float(rel @ u), float(rel[0] * -u[1] + rel[1] * u[0])
+    height = block[2]
+    behind = np.append(block[:2] - 0.05 * u, height)
+    if -0.075 < along < -0.03 and abs(across) < 0.012 and ee[2] < height + 0.02:
+        # push: along the line, steering back onto it, slowing down near the target
+        goal = np.append(block[:2] - 0.04 * u + min(dist, 0.05) * u, height)
+        return _toward(ee, goal, speed=0.5)
+    return _via(ee, behind, clearance=height + 0.06, tolerance=0.006)
+
+
+#: Task name (without the prefix) -> its plan, ``obs -> (dx, dy, dz)``.
+PLANS: dict[str, Callable[[Vec], Vec]] = {
+    "reach-target-v0": reach_target,
+    "push-button-v0": push_button,
+    "flip-switch-v0": flip_switch,
+    "slide-block-v0": slide_block,
+}
+
+
+class WaypointExpert:
+    """``obs -> action``: a PyBullet task's waypoint plan, plus optional Gaussian noise, clipped to [-1, 1].
+
+    Example:
+        >>> from r2wrap.tasks import make_env
+        >>> env, expert = make_env("pybullet/push-button-v0", seed=0), WaypointExpert("pybullet/push-button-v0")
+        >>> obs, _ = env.reset()
+        >>> for step in range(100):
+        ...     obs, reward, terminated, truncated, info = env.step(expert(obs))
+        ...     if terminated or truncated:
+        ...         break
+        >>> terminated, reward
+        (True, 100.0)
+
+    Args:
+        task: ``"pybullet/<name>"`` (a name of :data:`~r2wrap.tasks.PYBULLET`).
+        noise: standard deviation of the Gaussian noise added to each action dim (≥ 0).
+        seed: seed of the noise (None: fresh entropy).
+
+    Raises:
+        InvalidParameterError: an unknown task or a bad noise.
+    """
+
+    def __init__(self, task: str, noise: float = 0.0, seed: int | None = None) -> None:
+        name = str(task).removeprefix("pybullet/")
+        if name not in PLANS:
+            raise InvalidParameterError(
+                f"unknown PyBullet task {task!r}; valid: {', '.join(f'pybullet/{n}' for n in PYBULLET_LIMITS)}"
+            )
+        if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
+            raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
+        self.task, self.noise = f"pybullet/{name}", float(noise)
+        self.plan = PLANS[name]
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs: ArrayLike) -> NDArray[np.float32]:
+        """The action for one observation, float32 in [-1, 1]."""
+        action = np.append(self.plan(np.asarray(obs, dtype=np.float64)), _CLOSED)
+        if self.noise > 0:
+            action = action + self.rng.normal(0.0, self.noise, size=action.shape)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+    def __repr__(self) -> str:
+        return f"WaypointExpert({self.task!r}, noise={self.noise})"
