@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 from r2wrap.errors import R2Error
 
-SUBCOMMANDS = ("train", "compare", "datasets", "check")
+SUBCOMMANDS = ("train", "compare", "bench", "datasets", "check")
 
 
 def build_parser() -> argparse.ArgumentParser:

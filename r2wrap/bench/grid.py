@@ -1,0 +1,389 @@
+"""A grid of training runs from YAML: tasks × methods × seeds × swept settings, one run folder each.
+
+The format (every key but ``tasks`` and ``methods`` is optional)::
+
+    name: figure2                      # a label for the grid
+    tasks: [metaworld/button-press-v3]  # or a mapping task -> its own settings (steps, demos, ...)
+    methods: [r2]                       # or a mapping method -> its own settings
+    seeds: [0, 1, 2]
+    steps: 8000
+    demos: auto                         # auto: the task's shipped expert dataset (none for sac); none; an id
+    demo_episodes: 10                   # the first N demo episodes only
+    eval_every: 1000
+    eval_episodes: 50
+    checkpoint_every: 1000
+    set: {learning_rate: 1.0e-3}        # settings for every run, as `r2wrap train --set KEY=VALUE`
+    sweep:                              # one mapping (a product) or a list of them (a union of products)
+      - {horizon: [1, 2, 5, 10, 20], bonus_scale: 1}
+      - {horizon: 5, bonus_scale: [0.25, 0.5, 1, 1.5]}
+
+A list in ``sweep`` is the values to sweep (a list-valued setting such as ``net_arch`` is written as a
+list of lists); a scalar fixes the setting for that product. Settings are merged in this order, later
+winning: the top-level options, ``set``, the task's, the method's, the sweep's.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from r2wrap.errors import InvalidParameterError
+
+__all__ = ["BONUS_SCALE", "GRID_KEYS", "Grid", "RunSpec", "expand_grid", "load_grid", "run_name"]
+
+#: The top-level keys of a grid file.
+GRID_KEYS: tuple[str, ...] = (
+    "name",
+    "tasks",
+    "methods",
+    "seeds",
+    "steps",
+    "demos",
+    "demo_episodes",
+    "eval_every",
+    "eval_episodes",
+    "eval_seed",
+    "checkpoint_every",
+    "set",
+    "sweep",
+)
+#: A bench-only setting: the bonus b as a multiple of the bound of eq. (1) for the run's R, L and γ.
+BONUS_SCALE = "bonus_scale"
+# The options a grid controls itself: one torch thread per job, no per-run progress bar, the folder.
+_RESERVED = {
+    "task": "list it under `tasks`",
+    "method": "list it under `methods`",
+    "seed": "list it under `seeds`",
+    "run_dir": "the grid names each run folder",
+    "progress": "the grid shows one progress display",
+    "threads": "each job runs on one torch thread",
+}
+_OPTIONS = ("steps", "demos", "demo_episodes", "eval_every", "eval_episodes", "eval_seed", "checkpoint_every")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a grid: where it goes and the :class:`~r2wrap.training.TrainConfig` it trains.
+
+    Note:
+        ``name`` is the run folder's path relative to the grid's folder,
+        ``<task>/<method>[-<setting><value>...]-seed<seed>``, naming only the swept settings.
+        ``config`` holds every option except ``run_dir`` (the driver adds it), so a grid moved to
+        another folder names the same runs.
+    """
+
+    name: str
+    task: str
+    method: str
+    seed: int
+    settings: dict[str, Any]
+    config: dict[str, Any]
+
+    @property
+    def steps(self) -> int:
+        """The run's budget of environment steps."""
+        return int(self.config["steps"])
+
+    def train_config(self, out: str | Path) -> Any:
+        """The run's :class:`~r2wrap.training.TrainConfig` with its folder under ``out``."""
+        from r2wrap.training.config import TrainConfig
+
+        return TrainConfig.from_dict({**self.config, "run_dir": str(Path(out) / self.name)})
+
+
+@dataclass
+class Grid:
+    """The runs of a grid file, in the order they start: by seed, then task, method and sweep."""
+
+    name: str
+    runs: list[RunSpec]
+    swept: list[str] = field(default_factory=list)
+    """The swept settings, in the order they first appear (the columns of ``results.csv``)."""
+
+
+def load_grid(path: str | Path) -> Grid:
+    """Read and expand a grid file.
+
+    Raises:
+        InvalidParameterError: the file is missing or not YAML, or any key or value is invalid
+            (the message names the key and what is valid).
+    """
+    from r2wrap.training.config import load_yaml
+
+    data = load_yaml(path)
+    return expand_grid(data, default_name=Path(path).stem)
+
+
+def expand_grid(data: Mapping[str, Any], *, default_name: str = "grid") -> Grid:
+    """Every run of a grid given as a mapping (a grid file's contents), each config checked.
+
+    Example:
+        >>> grid = expand_grid({"tasks": {"r2wrap.testing.envs:TaggedEnv": {"steps": 40}}, "methods": ["sac", "r2"],
+        ...                     "seeds": [0, 1], "sweep": {"learning_rate": [1e-3, 3e-4]}})
+        >>> len(grid.runs), grid.runs[0].steps
+        (8, 40)
+        >>> [r.name.split("/")[1] for r in grid.runs[:3]]
+        ['sac-learning_rate0.001-seed0', 'sac-learning_rate0.0003-seed0', 'r2-learning_rate0.001-seed0']
+        >>> expand_grid({"tasks": ["x:Y"], "methods": ["r2"], "seedz": [0]})
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: grid: unknown key(s) ['seedz']; valid: name, tasks, methods, seeds, ...
+
+    Raises:
+        InvalidParameterError: an unknown key, a bad value, an unknown method or setting, a method that
+            needs demos without any, or two different runs that would share a folder.
+    """
+    if not isinstance(data, Mapping):
+        raise InvalidParameterError(f"a grid should be a mapping of keys. Received {type(data).__name__}")
+    unknown = sorted(set(data) - set(GRID_KEYS))
+    if unknown:
+        raise InvalidParameterError(f"grid: unknown key(s) {unknown}; valid: {', '.join(GRID_KEYS)}")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name:
+        raise InvalidParameterError(f"grid: `name` should be a non-empty string. Received {name!r}")
+    tasks = _named_mapping("tasks", data.get("tasks"))
+    methods = _named_mapping("methods", data.get("methods"))
+    seeds = _seeds(data.get("seeds", [0]))
+    base: dict[str, Any] = {k: data[k] for k in _OPTIONS if k in data}
+    base.update(_settings("set", data.get("set")))
+    sweeps = _sweeps(data.get("sweep"))
+    swept: list[str] = []
+    for sub in sweeps:
+        swept += [k for k in sub if k not in swept]
+
+    from r2wrap.baselines import METHODS
+
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise InvalidParameterError(f"grid: unknown method(s) {bad} under `methods`; valid: {', '.join(METHODS)}")
+    runs: dict[str, RunSpec] = {}
+    # seed-major: every setting's first seed finishes before any second seed starts, so a grid
+    # stopped half-way already covers all of it
+    for seed in seeds:
+        for task, task_set in tasks.items():
+            for method, method_set in methods.items():
+                for values in _combinations(sweeps):
+                    spec = _spec(task, method, seed, {**base, **task_set, **method_set}, values, swept)
+                    old = runs.get(spec.name)
+                    if old is not None and old.config != spec.config:
+                        raise InvalidParameterError(
+                            f"grid: two different runs would share the folder {spec.name!r}: "
+                            f"{old.settings} and {spec.settings}"
+                        )
+                    runs.setdefault(spec.name, spec)
+    return Grid(name, list(runs.values()), swept)
+
+
+def run_name(task: str, method: str, seed: int, settings: Mapping[str, Any]) -> str:
+    """The run folder of one run, relative to the grid's folder.
+
+    Example:
+        >>> run_name("metaworld/button-press-v3", "r2", 0, {"horizon": 5, "bonus_scale": 0.25})
+        'metaworld-button-press-v3/r2-horizon5-bonus_scale0.25-seed0'
+        >>> run_name("metaworld/reach-v3", "sac", 2, {"net_arch": [256, 256]})
+        'metaworld-reach-v3/sac-net_arch256x256-seed2'
+    """
+    parts = [method, *(f"{_safe(k)}{_slug(v)}" for k, v in settings.items()), f"seed{seed}"]
+    return f"{_safe(task)}/{'-'.join(parts)}"
+
+
+# ---------------------------------------------------------------------------------------------- parsing
+def _named_mapping(key: str, value: Any) -> dict[str, dict[str, Any]]:
+    """``[a, b]`` or ``{a: {settings}, b: null}`` as ``{a: {...}, b: {}}``."""
+    if isinstance(value, str):
+        value = [value]
+    if isinstance(value, Sequence) and not isinstance(value, str):
+        if not value or not all(isinstance(v, str) and v for v in value) or len(set(value)) != len(value):
+            raise InvalidParameterError(f"grid: `{key}` should list distinct names. Received {value!r}")
+        return {v: {} for v in value}
+    if isinstance(value, Mapping) and value:
+        out = {}
+        for name, settings in value.items():
+            if not isinstance(name, str) or not name:
+                raise InvalidParameterError(f"grid: `{key}` should be keyed by names. Received {name!r}")
+            out[name] = _settings(f"{key}.{name}", settings)
+        return out
+    raise InvalidParameterError(
+        f"grid: `{key}` should be a non-empty list of names, or a mapping of names to their settings. "
+        f"Received {value!r}"
+    )
+
+
+def _seeds(value: Any) -> list[int]:
+    if isinstance(value, int) and not isinstance(value, bool):
+        value = [value]
+    ok = isinstance(value, list) and value and all(isinstance(s, int) and not isinstance(s, bool) for s in value)
+    if not ok or min(value) < 0 or len(set(value)) != len(value):
+        raise InvalidParameterError(f"grid: `seeds` should be a list of distinct integers >= 0. Received {value!r}")
+    return list(value)
+
+
+def _settings(where: str, value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping) or not all(isinstance(k, str) and k for k in value):
+        raise InvalidParameterError(f"grid: `{where}` should be a mapping of settings. Received {value!r}")
+    for key in value:
+        if key in _RESERVED:
+            raise InvalidParameterError(f"grid: `{where}` cannot set `{key}`: {_RESERVED[key]}")
+    return copy.deepcopy(dict(value))
+
+
+def _sweeps(value: Any) -> list[dict[str, list[Any]]]:
+    if value is None:
+        return [{}]
+    subs = [value] if isinstance(value, Mapping) else value
+    if not isinstance(subs, list) or not subs:
+        raise InvalidParameterError(
+            f"grid: `sweep` should be a mapping of settings to lists of values, or a list of such mappings. "
+            f"Received {value!r}"
+        )
+    out = []
+    for i, sub in enumerate(subs):
+        where = "sweep" if isinstance(value, Mapping) else f"sweep[{i}]"
+        settings = _settings(where, sub)
+        product = {}
+        for key, values in settings.items():
+            vals = values if isinstance(values, list) else [values]
+            if not vals:
+                raise InvalidParameterError(f"grid: `{where}.{key}` should list at least one value. Received []")
+            product[key] = vals
+        out.append(product)
+    return out
+
+
+def _combinations(sweeps: list[dict[str, list[Any]]]) -> list[dict[str, Any]]:
+    out = []
+    for sub in sweeps:
+        keys = list(sub)
+        for combo in itertools.product(*(sub[k] for k in keys)):
+            out.append(dict(zip(keys, combo, strict=True)))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- one run
+def _spec(task: str, method: str, seed: int, fixed: dict[str, Any], swept: dict[str, Any], order: list[str]) -> RunSpec:
+    from r2wrap.training.config import TrainConfig
+
+    merged = {**fixed, **swept}
+    settings = {k: swept[k] for k in order if k in swept}
+    where = f"run {task} {method} seed {seed} {settings}" if settings else f"run {task} {method} seed {seed}"
+    values: dict[str, Any] = {"task": task, "method": method, "seed": seed, "hyper": {}, "env_options": {}}
+    fields = set(TrainConfig.field_names()) - {"hyper", "env_options", "task"}
+    scale = merged.pop(BONUS_SCALE, None)
+    for key, value in merged.items():
+        if key.startswith("hyper."):
+            values["hyper"][key.removeprefix("hyper.")] = value
+        elif key.startswith(("env_options.", "env.")):
+            values["env_options"][key.partition(".")[2]] = value
+        elif key in ("hyper", "env_options"):
+            if not isinstance(value, Mapping):
+                raise InvalidParameterError(f"grid: `{key}` should be a mapping. Received {value!r} ({where})")
+            values[key].update(value)
+        elif key in fields:
+            values[key] = value
+        else:
+            values["hyper"][key] = value
+    values["demos"] = _demos(values.get("demos", "auto"), task, method, where)
+    if scale is not None:
+        values["hyper"]["bonus"] = _scaled_bonus(scale, method, values["hyper"], where)
+    _check_hyper(method, values["hyper"], where)
+    values["progress"], values["threads"] = False, 1
+    try:
+        cfg = TrainConfig.from_dict(values)
+    except InvalidParameterError as exc:
+        raise InvalidParameterError(f"grid: {exc} ({where})") from None
+    config = cfg.to_dict()
+    config.pop("run_dir")
+    return RunSpec(run_name(task, method, seed, settings), task, method, seed, settings, config)
+
+
+def _demos(value: Any, task: str, method: str, where: str) -> str | None:
+    from r2wrap.baselines.registry import NEEDS_DEMOS
+
+    if value in (None, "none"):
+        demos = None
+    elif value == "auto":
+        demos = None if method == "sac" else _task_dataset(task)
+    elif isinstance(value, str) and value:
+        demos = value
+    else:
+        raise InvalidParameterError(f"grid: `demos` should be auto, none or a dataset id. Received {value!r} ({where})")
+    if demos is None and method in NEEDS_DEMOS:
+        raise InvalidParameterError(
+            f"grid: method {method!r} needs demonstrations and task {task!r} has none: "
+            f"set `demos` to a dataset id ({where})"
+        )
+    return demos
+
+
+def _task_dataset(task: str) -> str | None:
+    from r2wrap.datasets.ids import dataset_id
+
+    try:
+        return dataset_id(task)
+    except InvalidParameterError:  # not a Meta-World task: no shipped dataset
+        return None
+
+
+def _scaled_bonus(scale: Any, method: str, hyper: dict[str, Any], where: str) -> float:
+    """``bonus_scale × max_bonus(R, L, γ)`` with the run's own R, L and γ."""
+    from r2wrap.baselines import defaults
+    from r2wrap.bound import max_bonus
+
+    resolved = {**defaults(method), **hyper}
+    if "horizon" not in resolved:
+        raise InvalidParameterError(f"grid: `{BONUS_SCALE}` needs an R² method (r2, stir2); {where}")
+    if isinstance(scale, bool) or not isinstance(scale, int | float) or not math.isfinite(scale) or scale < 0:
+        raise InvalidParameterError(f"grid: `{BONUS_SCALE}` should be a finite number >= 0. Received {scale!r}")
+    if "bonus" in hyper and hyper["bonus"] is not None:
+        raise InvalidParameterError(f"grid: set `bonus` or `{BONUS_SCALE}`, not both ({where})")
+    bound = max_bonus(resolved["success_reward"], resolved["horizon"], resolved["gamma"])
+    if scale > 1 and not _allows_above_bound(resolved):
+        raise InvalidParameterError(
+            f"grid: `{BONUS_SCALE}` {scale} puts b above the bound of eq. (1) ({bound:.4f}); "
+            f"also set allow_above_bound: true ({where})"
+        )
+    return round(float(scale) * bound, 6)
+
+
+def _allows_above_bound(hyper: Mapping[str, Any]) -> bool:
+    if hyper.get("allow_above_bound"):
+        return True
+    rb = hyper.get("replay_buffer_kwargs") or {}
+    return bool(isinstance(rb, Mapping) and (rb.get("schedule_kwargs") or {}).get("allow_above_bound"))
+
+
+def _check_hyper(method: str, hyper: dict[str, Any], where: str) -> None:
+    # the registry's own check, so an unknown setting fails here, before any run starts
+    from r2wrap.baselines import registry
+
+    try:
+        registry._validate_hyper(method, copy.deepcopy(hyper))
+    except InvalidParameterError as exc:
+        raise InvalidParameterError(f"grid: {exc} ({where})") from None
+
+
+def _safe(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).strip("-") or "x"
+
+
+def _slug(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, int | str):
+        return _safe(str(value))
+    if isinstance(value, list) and all(isinstance(v, int | float | str) and not isinstance(v, bool) for v in value):
+        return "x".join(_slug(v) for v in value)
+    digest = hashlib.sha1(json.dumps(value, sort_keys=True, default=str).encode()).hexdigest()[:8]
+    return f"h{digest}"

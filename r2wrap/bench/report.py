@@ -1,0 +1,138 @@
+"""``bench report``: from a grid folder to results.csv, Table 1, curves and aggregate scores."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from r2wrap.bench.results import collect_runs, describe_failures, final_scores, results_table, table1
+from r2wrap.errors import InvalidParameterError
+
+__all__ = ["Report", "write_report"]
+
+
+@dataclass
+class Report:
+    """The files :func:`write_report` wrote and the numbers behind them."""
+
+    files: list[Path] = field(default_factory=list)
+    table: str = ""
+    aggregates: dict[str, dict[str, float]] = field(default_factory=dict)
+    improvement: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    figure2: list[dict[str, Any]] = field(default_factory=list)
+
+
+def write_report(
+    root: str | Path,
+    *,
+    baseline: str | None = None,
+    figure2: bool = False,
+    reps: int | None = None,
+    echo: Callable[[str], None] | None = None,
+) -> Report:
+    """Write the report of the grid folder ``root`` into it.
+
+    Note:
+        Files: ``results.csv`` (one row per run and evaluation), ``table1.md`` (final success /
+        iterations to converge, mean ± std over seeds, per method and task), ``curves-<task>.png``,
+        ``aggregate.md`` (IQM and optimality gap over the tasks with stratified-bootstrap 95 % CIs,
+        and P(improvement) of each group over ``baseline``, default the first group),
+        ``aggregate.png`` and ``profiles.png``; with ``figure2``, ``figure2.png`` and ``figure2.csv``.
+
+    Raises:
+        InvalidParameterError: ``root`` holds no run with a curve, or an unknown ``baseline``.
+    """
+    from r2wrap.bench import aggregate as agg
+    from r2wrap.bench import plots
+    from r2wrap.training.run import atomic_write_text
+
+    echo = echo or print
+    base = Path(root)
+    records, swept = collect_runs(base)
+    if not records:
+        raise InvalidParameterError(f"`DIR` {str(root)!r} holds no run folder with a curve.csv")
+    n = agg.REPS if reps is None else int(reps)
+    rep = Report()
+
+    path = base / "results.csv"
+    atomic_write_text(path, results_table(records, swept))
+    rep.files.append(path)
+
+    rep.table = table1(records)
+    status = _status(base)
+    failures = describe_failures(status)
+    note = (
+        "Cells: final success rate / iterations to converge (environment steps; the first evaluation from "
+        "which the running mean of 3 evaluations stays within 0.05 of its final value, "
+        "`r2wrap.bench.iterations_to_converge`), mean ± std over seeds (population std), (seeds); "
+        "`*`: a run is not finished."
+    )
+    text = f"# {base.name}\n\n{rep.table}\n\n{note}\n"
+    if failures:
+        text += "\nFailed runs:\n\n" + "\n".join(f"- {f}" for f in failures) + "\n"
+    path = base / "table1.md"
+    atomic_write_text(path, text)
+    rep.files.append(path)
+
+    rep.files += plots.plot_curves(records, base, reps=n)
+
+    scores, tasks, seeds_of = final_scores(records)
+    if scores:
+        rep.aggregates = agg.aggregates(scores, reps=n)
+        groups = list(scores)
+        base_group = baseline if baseline is not None else groups[0]
+        if base_group not in scores:
+            raise InvalidParameterError(f"`--baseline` should be one of {groups}. Received {baseline!r}")
+        rep.improvement = agg.improvement_probabilities(scores, base_group, reps=n)
+        path = base / "aggregate.md"
+        atomic_write_text(path, _aggregate_md(rep, tasks, seeds_of, base_group))
+        rep.files.append(path)
+        plots.plot_aggregates(rep.aggregates, base / "aggregate.png", tasks=len(tasks))
+        taus, profiles, cis = agg.performance_profiles(scores, reps=n)
+        plots.plot_profiles(taus, profiles, cis, base / "profiles.png")
+        rep.files += [base / "aggregate.png", base / "profiles.png"]
+
+    if figure2:
+        rep.figure2 = plots.plot_figure2(records, base / "figure2.png")
+        rep.files.append(base / "figure2.png")
+        path = base / "figure2.csv"
+        cols = ["panel", "value", "threshold", "mean", "std", "reached", "seeds"]
+        lines = [",".join(cols)] + [",".join(str(r[c]) for c in cols) for r in rep.figure2]
+        atomic_write_text(path, "\n".join(lines) + "\n")
+        rep.files.append(path)
+    echo(text.rstrip())
+    for f in rep.files:
+        echo(f"wrote {f}")
+    return rep
+
+
+def _status(base: Path) -> dict[str, Any]:
+    try:
+        data = json.loads((base / "bench-status.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _aggregate_md(rep: Report, tasks: list[str], seeds_of: dict[str, list[int]], baseline: str) -> str:
+    lines = [
+        f"# Aggregate scores over {len(tasks)} task(s): {', '.join(tasks)}",
+        "",
+        "Final success rate of each run; 95 % stratified-bootstrap CIs (rliable).",
+        "",
+        "| method | runs per task | IQM [95 % CI] | optimality gap [95 % CI] | P(better than "
+        + baseline
+        + ") [95 % CI] |",
+        "|---|---|---|---|---|",
+    ]
+    for g, a in rep.aggregates.items():
+        p = rep.improvement.get(g)
+        pi = f"{p[0]:.2f} [{p[1]:.2f}, {p[2]:.2f}]" if p else "–"
+        lines.append(
+            f"| {g} | {len(seeds_of[g])} | {a['iqm']:.3f} [{a['iqm_low']:.3f}, {a['iqm_high']:.3f}] | "
+            f"{a['optimality_gap']:.3f} [{a['optimality_gap_low']:.3f}, {a['optimality_gap_high']:.3f}] | {pi} |"
+        )
+    return "\n".join(lines) + "\n"

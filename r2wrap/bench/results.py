@@ -1,0 +1,319 @@
+"""The runs of a grid folder as rows: ``results.csv``, and the Table 1 cells computed from them.
+
+Everything here is plain numpy and csv, so the table can be checked by hand (see the tests).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from r2wrap.errors import InvalidParameterError
+
+__all__ = [
+    "CONVERGE_TOL",
+    "CONVERGE_WINDOW",
+    "RESULT_COLUMNS",
+    "TIMING_COLUMNS",
+    "RunRecord",
+    "collect_runs",
+    "iterations_to_converge",
+    "steps_to_threshold",
+    "table1",
+    "write_results_csv",
+]
+
+#: The running mean over this many evaluations defines convergence ...
+CONVERGE_WINDOW = 3
+#: ... and it must stay within this of where it ends.
+CONVERGE_TOL = 0.05
+_CURVE: tuple[str, ...] = ("step", "success_rate", "successes", "episodes", "ci_low", "ci_high", "mean_return")
+_CURVE += ("mean_length", "bonus", "zeta", "eval_seconds")
+#: The columns of ``results.csv`` after the run's own (run, task, method, seed, swept settings...).
+RESULT_COLUMNS: tuple[str, ...] = (*_CURVE, "complete")
+#: Columns that measure time, so differ between two executions of the same runs.
+TIMING_COLUMNS: tuple[str, ...] = ("eval_seconds",)
+
+
+def iterations_to_converge(
+    steps: Sequence[float], rates: Sequence[float], window: int = CONVERGE_WINDOW, tol: float = CONVERGE_TOL
+) -> int:
+    """The step from which a learning curve has converged: Table 1's "iterations to converge".
+
+    Note:
+        With m_i the running mean of the success rates at evaluations i-window+1 .. i (fewer at the
+        start) and m_end its value at the last evaluation, the result is the step of the first
+        evaluation i such that \\|m_j − m_end\\| ≤ ``tol`` for every j ≥ i: from there on the smoothed
+        curve stays within ``tol`` of where it ends. It always exists (the last evaluation
+        qualifies), so a run that never settles converges at its last evaluation. Steps are
+        environment steps (gradient updates for ``bconly``).
+
+    Example:
+        >>> iterations_to_converge([0, 1000, 2000, 3000, 4000, 5000, 6000], [0, .2, .6, .9, 1, .9, 1])
+        5000
+        >>> iterations_to_converge([0, 2500, 5000], [1.0, 1.0, 0.98])
+        0
+        >>> iterations_to_converge([0, 2500], [0.5])
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: `steps` and `rates` should have the same length >= 1. Received 2 and 1
+
+    Args:
+        steps: the evaluation steps, increasing.
+        rates: the success rate at each.
+        window: evaluations in the running mean (>= 1).
+        tol: how far from the final running mean counts as converged (>= 0).
+
+    Raises:
+        InvalidParameterError: empty or unequal lengths, ``window`` < 1, or ``tol`` < 0.
+    """
+    s, r = np.asarray(steps, dtype=float), np.asarray(rates, dtype=float)
+    if s.ndim != 1 or s.shape != r.shape or s.size == 0:
+        raise InvalidParameterError(
+            f"`steps` and `rates` should have the same length >= 1. Received {s.size} and {r.size}"
+        )
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise InvalidParameterError(f"`window` should be an integer >= 1. Received {window!r}")
+    if not np.isfinite(tol) or tol < 0:
+        raise InvalidParameterError(f"`tol` should be a finite number >= 0. Received {tol!r}")
+    csum = np.concatenate([[0.0], np.cumsum(r)])
+    idx = np.arange(r.size)
+    lo = np.maximum(0, idx - window + 1)
+    mean = (csum[idx + 1] - csum[lo]) / (idx + 1 - lo)
+    off = np.abs(mean - mean[-1]) > tol + 1e-12
+    # the first index after the last one that is off
+    first = int(np.flatnonzero(off)[-1]) + 1 if off.any() else 0
+    return int(s[first])
+
+
+def steps_to_threshold(steps: Sequence[float], rates: Sequence[float], threshold: float) -> int | None:
+    """The first evaluation step whose success rate reaches ``threshold`` (None: never), Figure 2's y.
+
+    Example:
+        >>> steps_to_threshold([0, 1000, 2000], [0.1, 0.6, 0.95], 0.5), steps_to_threshold([0, 1000], [0, .4], .5)
+        (1000, None)
+    """
+    for step, rate in zip(steps, rates, strict=True):
+        if rate >= threshold - 1e-12:
+            return int(step)
+    return None
+
+
+@dataclass
+class RunRecord:
+    """One run folder of a grid, read back."""
+
+    name: str
+    task: str
+    method: str
+    seed: int
+    settings: dict[str, Any]
+    curve: list[dict[str, str]] = field(default_factory=list)
+    complete: bool = False
+
+    @property
+    def steps(self) -> list[int]:
+        """The evaluation steps."""
+        return [int(float(r["step"])) for r in self.curve]
+
+    @property
+    def rates(self) -> list[float]:
+        """The success rate at each evaluation."""
+        return [float(r["success_rate"]) for r in self.curve]
+
+    @property
+    def group(self) -> str:
+        """The method and its swept settings: one column of the table, one line of a plot."""
+        extra = " ".join(f"{k}={_fmt(v)}" for k, v in self.settings.items())
+        return f"{self.method} {extra}" if extra else self.method
+
+
+def _fmt(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def collect_runs(root: str | Path) -> tuple[list[RunRecord], list[str]]:
+    """The runs under ``root`` with a ``curve.csv``, and the swept settings' names.
+
+    Note:
+        A grid folder written by ``bench run`` lists its runs in ``bench.json``; any other folder of
+        run folders (``r2wrap compare``'s, or ``r2wrap train`` runs gathered by hand) is searched for
+        ``config.yaml`` files and read without swept settings.
+
+    Raises:
+        InvalidParameterError: ``root`` is not a folder.
+    """
+    base = Path(root)
+    if not base.is_dir():
+        raise InvalidParameterError(f"`DIR` {str(root)!r} is not a folder")
+    index = base / "bench.json"
+    if index.is_file():
+        data = json.loads(index.read_text())
+        entries = list(data["runs"])
+        swept = list(data.get("swept", []))
+    else:
+        entries, swept = _discover(base), []
+    records = []
+    for e in entries:
+        folder = base / e["name"]
+        rec = RunRecord(e["name"], e["task"], e["method"], int(e["seed"]), dict(e.get("settings") or {}))
+        try:
+            with open(folder / "curve.csv") as f:
+                rec.curve = list(csv.DictReader(f))
+        except OSError:
+            continue
+        try:
+            summary = json.loads((folder / "summary.json").read_text())
+            rec.complete = bool(summary.get("complete"))
+        except (OSError, ValueError):
+            rec.complete = False
+        if rec.curve:
+            records.append(rec)
+    return records, swept
+
+
+def _discover(base: Path) -> list[dict[str, Any]]:
+    from r2wrap.training.config import load_yaml
+
+    out = []
+    for cfg in sorted(base.rglob("config.yaml")):
+        options = load_yaml(cfg).get("options", {})
+        if "task" in options:
+            name = str(cfg.parent.relative_to(base))
+            out.append(
+                {
+                    "name": name,
+                    "task": options["task"],
+                    "method": options.get("method", "?"),
+                    "seed": options.get("seed", 0),
+                }
+            )
+    return out
+
+
+def results_table(records: Sequence[RunRecord], swept: Sequence[str]) -> str:
+    """``results.csv`` as text: one row per run and evaluation, sorted by run name and step."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["run", "task", "method", "seed", *swept, *RESULT_COLUMNS])
+    for rec in sorted(records, key=lambda r: r.name):
+        for row in rec.curve:
+            values = [row.get(k, "") for k in _CURVE]
+            w.writerow(
+                [
+                    rec.name,
+                    rec.task,
+                    rec.method,
+                    rec.seed,
+                    *(rec.settings.get(k, "") for k in swept),
+                    *values,
+                    int(rec.complete),
+                ]
+            )
+    return buf.getvalue()
+
+
+def write_results_csv(root: str | Path) -> Path:
+    """Write ``results.csv`` in the grid folder ``root``; returns its path."""
+    from r2wrap.training.run import atomic_write_text
+
+    records, swept = collect_runs(root)
+    path = Path(root) / "results.csv"
+    atomic_write_text(path, results_table(records, swept))
+    return path
+
+
+def _groups(records: Sequence[RunRecord]) -> dict[tuple[str, str], list[RunRecord]]:
+    out: dict[tuple[str, str], list[RunRecord]] = {}
+    for rec in records:
+        out.setdefault((rec.group, rec.task), []).append(rec)
+    return out
+
+
+def table1(records: Sequence[RunRecord], *, decimals: int = 2) -> str:
+    """A Markdown table in the paper's Table 1 form: final success / iterations to converge.
+
+    Note:
+        One row per method (and swept settings), one column per task; each cell is the mean ± std
+        over seeds (population std, as ``r2wrap compare``) of the last evaluation's success rate,
+        then of :func:`iterations_to_converge`, then the number of seeds. Incomplete runs are
+        marked with ``*`` (their last evaluation is not at the budget).
+
+    Example:
+        >>> recs = [RunRecord("a", "t", "r2", s, {}, [{"step": "0", "success_rate": "0"},
+        ...         {"step": "1000", "success_rate": str(v)}], True) for s, v in enumerate([1.0, 0.5])]
+        >>> print(table1(recs))
+        | method | t |
+        |---|---|
+        | r2 | 0.75 ± 0.25 / 1000 ± 0 (2) |
+    """
+    tasks = list(dict.fromkeys(r.task for r in records))
+    groups = list(dict.fromkeys(r.group for r in records))
+    cells = _groups(records)
+    lines = ["| method | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+    for g in groups:
+        row = [g]
+        for t in tasks:
+            runs = cells.get((g, t), [])
+            if not runs:
+                row.append("–")
+                continue
+            finals = np.array([r.rates[-1] for r in runs])
+            iters = np.array([iterations_to_converge(r.steps, r.rates) for r in runs], dtype=float)
+            star = "" if all(r.complete for r in runs) else "*"
+            row.append(
+                f"{finals.mean():.{decimals}f} ± {finals.std():.{decimals}f} / "
+                f"{iters.mean():.0f} ± {iters.std():.0f} ({len(runs)}){star}"
+            )
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def final_scores(
+    records: Sequence[RunRecord],
+) -> tuple[dict[str, np.ndarray], list[str], dict[str, list[int]]]:
+    """Final success rates as rliable's score matrices: group -> array (seeds × tasks).
+
+    Note:
+        Only tasks every group has, and for each group only the seeds it finished on every one of
+        them, enter (rliable needs full matrices); the returned seeds say which.
+    """
+    tasks = [t for t in dict.fromkeys(r.task for r in records)]
+    by: dict[str, dict[str, dict[int, float]]] = {}
+    for r in records:
+        by.setdefault(r.group, {}).setdefault(r.task, {})[r.seed] = r.rates[-1]
+    common = [t for t in tasks if all(t in per_task for per_task in by.values())]
+    scores, seeds_of = {}, {}
+    for g, per_task in by.items():
+        seeds = sorted(set.intersection(*(set(per_task[t]) for t in common))) if common else []
+        if seeds:
+            scores[g] = np.array([[per_task[t][s] for t in common] for s in seeds], dtype=float)
+            seeds_of[g] = seeds
+    return scores, common, seeds_of
+
+
+def curve_matrix(runs: Sequence[RunRecord]) -> tuple[list[int], np.ndarray]:
+    """The evaluation steps all ``runs`` share and their success rates, array (runs × steps)."""
+    common = sorted(set.intersection(*(set(r.steps) for r in runs)))
+    rows = [[dict(zip(r.steps, r.rates, strict=True))[s] for s in common] for r in runs]
+    return common, np.array(rows, dtype=float).reshape(len(runs), len(common))
+
+
+def group_records(records: Sequence[RunRecord]) -> dict[str, dict[str, list[RunRecord]]]:
+    """task -> group -> runs (seeds), in first-appearance order."""
+    out: dict[str, dict[str, list[RunRecord]]] = {}
+    for r in records:
+        out.setdefault(r.task, {}).setdefault(r.group, []).append(r)
+    return out
+
+
+def describe_failures(status: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """One line per failed run of a ``bench-status.json``."""
+    return [f"{name}: {s.get('error')}" for name, s in status.items() if s.get("state") == "failed"]
