@@ -7,10 +7,11 @@ import warnings
 
 import numpy as np
 
-from r2wrap.errors import BonusAboveBoundError, InvalidParameterError
+from r2wrap.errors import BonusAboveBoundError, InvalidParameterError, UndiscountedBoundWarning
 
 __all__ = [
     "check_bonus",
+    "default_bonus",
     "max_bonus",
     "validate_bonus",
     "validate_gamma",
@@ -83,6 +84,42 @@ def max_bonus(success_reward: float, horizon: int, gamma: float | None = None) -
     if g is None:
         return r / n
     return r * g**n / sum(g**i for i in range(n))
+
+
+def default_bonus(
+    success_reward: float, horizon: int, gamma: float | None, *, owner: str, stacklevel: int = 3
+) -> float:
+    """The bonus used when none is given: :func:`max_bonus` for R, L and the learner's ``gamma``.
+
+    Note:
+        Without ``gamma`` the only bound known is the undiscounted one, R/L, which is above eq. (1)
+        for every γ < 1: it is used, with an :class:`~r2wrap.errors.UndiscountedBoundWarning` naming
+        ``owner`` (the piece that needed the default). ``gamma=1.0`` gives the same value on purpose,
+        without the warning.
+
+    Example:
+        >>> round(default_bonus(100.0, 5, 0.95, owner="doc"), 2)
+        17.1
+
+    Args:
+        success_reward: R.
+        horizon: L.
+        gamma: the learner's discount, or None when it is not known.
+        owner: what is asking, for the warning ("RewardRelabelWrapper", "add_demonstrations", ...).
+        stacklevel: passed to :func:`warnings.warn`.
+    """
+    if gamma is None:
+        bound = max_bonus(success_reward, horizon)
+        warnings.warn(
+            f"{owner}: no `gamma` given, so the default bonus is the undiscounted bound R/L = {bound:.4g}, "
+            f"above eq. (1) for every discounted learner ({max_bonus(success_reward, horizon, 0.99):.4g} at "
+            f"gamma=0.99, {max_bonus(success_reward, horizon, 0.95):.4g} at 0.95). Pass the learner's `gamma` "
+            "(gamma=1.0 asks for the undiscounted bound on purpose)",
+            UndiscountedBoundWarning,
+            stacklevel=stacklevel,
+        )
+        return bound
+    return max_bonus(success_reward, horizon, gamma)
 
 
 def check_bonus(

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from r2wrap.bound import max_bonus, validate_horizon
+from r2wrap.bound import default_bonus, validate_horizon
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
 from r2wrap.schedule import BonusSchedule
@@ -22,9 +22,16 @@ def make_schedule(
     horizon: int,
     success_reward: float,
     gamma: float | None,
+    *,
+    owner: str = "BonusSchedule",
     **schedule_kwargs: Any,
 ) -> BonusSchedule:
     """The schedule given, or a new one whose bonus defaults to the largest eq. (1) allows.
+
+    Note:
+        Without ``bonus`` and ``gamma`` the undiscounted bound is used with an
+        :class:`~r2wrap.errors.UndiscountedBoundWarning` naming ``owner``
+        (:func:`r2wrap.bound.default_bonus`).
 
     Example:
         >>> round(make_schedule(None, None, 5, 100.0, 0.95).bonus, 2)
@@ -37,7 +44,7 @@ def make_schedule(
                 f"Received schedule={schedule!r} and bonus={bonus!r}, options {sorted(schedule_kwargs)}"
             )
         return schedule
-    b = max_bonus(success_reward, horizon, gamma) if bonus is None else bonus
+    b = default_bonus(success_reward, horizon, gamma, owner=owner, stacklevel=4) if bonus is None else bonus
     return BonusSchedule(b, success_reward=success_reward, horizon=horizon, gamma=gamma, **schedule_kwargs)
 
 
@@ -96,7 +103,8 @@ class EpisodeRelabeler:
         schedule: a ready :class:`BonusSchedule` instead of ``bonus`` and its options.
         mode: "add" or "replace".
         success_reward: R, for the bound.
-        gamma: the learner's discount, for the bound (None: undiscounted).
+        gamma: the learner's discount, for the bound (None: the undiscounted bound, with an
+            :class:`~r2wrap.errors.UndiscountedBoundWarning` when ``bonus`` is not given).
         **schedule_kwargs: passed to :class:`BonusSchedule` (window, adaptive, decay, ...).
     """
 
@@ -117,7 +125,9 @@ class EpisodeRelabeler:
         self.n_envs = n_envs
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
-        self.schedule = make_schedule(schedule, bonus, self.horizon, success_reward, gamma, **schedule_kwargs)
+        self.schedule = make_schedule(
+            schedule, bonus, self.horizon, success_reward, gamma, owner="EpisodeRelabeler", **schedule_kwargs
+        )
         self._steps: list[list[dict[str, Any]]] = [[] for _ in range(n_envs)]
         self._rewards: list[list[float]] = [[] for _ in range(n_envs)]
         self._finished: list[Episode] = []

@@ -15,6 +15,7 @@ __all__ = [
     "NoDemonstrationsError",
     "R2Error",
     "SpaceMismatchError",
+    "UndiscountedBoundWarning",
 ]
 
 
@@ -56,4 +57,12 @@ class NoDemonstrationsError(R2Error, RuntimeError):
     """A learner or buffer was asked for demonstration rows before any demonstrations were written.
 
     The message says how to give them (or how to turn the demonstration share off).
+    """
+
+
+class UndiscountedBoundWarning(UserWarning):
+    """A default bonus was computed without the learner's ``gamma``: the undiscounted bound R/L.
+
+    That bound is above eq. (1) for every discounted learner (R/L = 20 for R = 100, L = 5, against
+    19.4 at γ = 0.99 and 17.1 at γ = 0.95). Pass ``gamma`` (``gamma=1.0`` asks for it on purpose).
     """

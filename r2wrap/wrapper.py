@@ -8,7 +8,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from r2wrap.bound import validate_horizon, validate_success_reward
+from r2wrap.bound import default_bonus, max_bonus, validate_gamma, validate_horizon, validate_success_reward
 from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
@@ -63,7 +63,9 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         keep_env_reward: pass the env's own reward through instead of the sparse one.
         horizon: L, for the report in ``info["r2"]``.
         bonus: b for a private schedule (default: the largest eq. (1) allows for R, L and ``gamma``).
-        gamma: the learner's discount, for the bound (None: undiscounted).
+        gamma: the learner's discount, for the bound (None: the undiscounted bound R/L, with an
+            :class:`~r2wrap.errors.UndiscountedBoundWarning` at the first report, when neither
+            ``bonus`` nor ``schedule`` is given).
         schedule: a schedule owned by the learner, read only.
         mode: "add" or "replace".
 
@@ -107,8 +109,13 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
             raise InvalidParameterError(f"`success_fn` should be callable. Received {success_fn!r}")
         self.success_key, self.success_fn = success_key, success_fn
         self.terminate_on_success, self.keep_env_reward = bool(terminate_on_success), bool(keep_env_reward)
-        self.gamma = gamma
+        self.gamma = validate_gamma(gamma)
         self.owns_schedule = schedule is None
+        # Without gamma the private schedule's default bonus is the undiscounted bound; say so when
+        # it is first reported (an env built only to be stepped by a learner never reports it).
+        self._warn_undiscounted = schedule is None and bonus is None and gamma is None
+        if self._warn_undiscounted:
+            bonus = max_bonus(self.success_reward, self.horizon)
         self.schedule = make_schedule(schedule, bonus, self.horizon, self.success_reward, gamma)
         self._rewards: list[float] = []
 
@@ -149,6 +156,9 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         return obs, reward, terminated, bool(truncated), info
 
     def _report(self, info: dict[str, Any], success: bool) -> None:
+        if self._warn_undiscounted:
+            self._warn_undiscounted = False
+            default_bonus(self.success_reward, self.horizon, None, owner="RewardRelabelWrapper", stacklevel=4)
         bonus = self.schedule.value if success else 0.0
         rewards = np.asarray(self._rewards, dtype=np.float64)
         info["r2"] = {

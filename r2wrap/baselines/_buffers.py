@@ -14,7 +14,9 @@ from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from r2wrap.baselines._sac import as_batch
+from r2wrap.errors import InvalidParameterError
 from r2wrap.sb3 import R2NStepReplayBuffer, R2ReplayBuffer
+from r2wrap.sb3._gamma import learner_gamma
 from r2wrap.transitions import Transitions
 
 __all__ = [
@@ -74,6 +76,12 @@ class TwoHorizonMixin:
 
     n_steps: int
 
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        gamma = learner_gamma(kwargs.get("gamma"), type(self).__name__)  # SB3 passes none: the model's
+        if gamma is not None:
+            kwargs["gamma"] = gamma
+        super().__init__(*args, **kwargs)
+
     def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> Any:  # a Batch
         state = np.random.get_state()
         nstep = super()._get_samples(batch_inds, env)  # type: ignore[misc]
@@ -98,7 +106,8 @@ class ReturnsMixin:
         steps they have (no bootstrap). Demonstrations written by ``add_demonstrations`` get their
         returns from :meth:`after_demonstrations` (the learners' ``add_demonstrations`` calls it);
         rows written behind the buffer's back make the running episodes restart after them, so an
-        online return never sums across them. ``gamma`` is the learner's.
+        online return never sums across them. ``gamma`` is the learner's: a buffer that SB3 builds
+        takes the model's; one built by hand must be given it.
     """
 
     buffer_size: int
@@ -107,7 +116,12 @@ class ReturnsMixin:
     rewards: np.ndarray
     dones: np.ndarray
 
-    def __init__(self, *args: Any, gamma: float = 0.99, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, gamma: float | None = None, **kwargs: Any) -> None:
+        gamma = learner_gamma(gamma, type(self).__name__)
+        if gamma is None:
+            raise InvalidParameterError(
+                f"{type(self).__name__} needs `gamma`, the learner's discount, for its returns. Received None"
+            )
         if isinstance(self, NStepReplayBuffer) or isinstance(self, R2ReplayBuffer):
             kwargs["gamma"] = gamma
         super().__init__(*args, **kwargs)

@@ -11,6 +11,7 @@ from r2wrap.bound import validate_horizon
 from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
+from r2wrap.sb3._gamma import learner_gamma
 from r2wrap.sb3._success import info_success
 from r2wrap.schedule import BonusSchedule
 
@@ -51,13 +52,17 @@ class R2BufferMixin:
         schedule_kwargs: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
+        gamma = learner_gamma(gamma, type(self).__name__)  # SB3 passes none: the model's
         if isinstance(self, NStepReplayBuffer) and gamma is not None:
             kwargs["gamma"] = gamma  # the n-step discount and the bound's gamma are the learner's one gamma
         super().__init__(*args, **kwargs)
+        self.bound_gamma = gamma
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
         self.success_reward = float(success_reward)
-        self.schedule = make_schedule(schedule, bonus, self.horizon, success_reward, gamma, **(schedule_kwargs or {}))
+        self.schedule = make_schedule(
+            schedule, bonus, self.horizon, success_reward, gamma, owner=type(self).__name__, **(schedule_kwargs or {})
+        )
         shape = (self.buffer_size, self.n_envs)
         self.raw_rewards = np.zeros(shape, dtype=np.float32)
         self.steps_to_end = np.full(shape, -1, dtype=np.int32)
@@ -150,9 +155,12 @@ class R2ReplayBuffer(R2BufferMixin, ReplayBuffer):
     """SB3's ``ReplayBuffer`` with the R² bonus added from the current schedule.
 
     Note:
-        Use it as ``SAC(..., replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=dict(horizon=5,
-        gamma=0.95))``. The bonus defaults to the largest eq. (1) allows for ``success_reward`` and
-        ``gamma``; pass the learner's ``gamma`` (without it the undiscounted, looser bound is used).
+        Use it as ``SAC(..., gamma=0.95, replay_buffer_class=R2ReplayBuffer,
+        replay_buffer_kwargs=dict(horizon=5))``. The bonus defaults to the largest eq. (1) allows for
+        ``success_reward`` and the learner's γ: a buffer that SB3 builds takes the model's ``gamma``
+        (a different ``gamma`` in ``replay_buffer_kwargs`` is refused); one built by hand needs
+        ``gamma=``, else the undiscounted bound R/L is used with an
+        :class:`~r2wrap.errors.UndiscountedBoundWarning`.
         Success is read from each finished episode's info (``is_success``, as
         :class:`r2wrap.RewardRelabelWrapper` writes, or ``success``). The buffer owns the schedule
         (ζ over every sub-env's episodes): do not combine it with :class:`r2wrap.sb3.R2Callback`,
@@ -176,8 +184,9 @@ class R2NStepReplayBuffer(R2BufferMixin, NStepReplayBuffer):
     """SB3's ``NStepReplayBuffer`` with the R² bonus: the bonus enters the n-step sum as a reward.
 
     Note:
-        ``replay_buffer_kwargs=dict(n_steps=5, gamma=0.95, horizon=5)``: one ``gamma`` serves both the
-        n-step discount and the bound of eq. (1).
+        ``replay_buffer_kwargs=dict(n_steps=5, horizon=5)``: one ``gamma``, the model's, serves both
+        the n-step discount and the bound of eq. (1) (SB3's ``NStepReplayBuffer`` would otherwise
+        discount with its own default 0.99).
     """
 
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 
-from r2wrap.bound import check_bonus, max_bonus, validate_horizon
+from r2wrap.bound import check_bonus, default_bonus, validate_horizon
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.relabel import Mode, bonus_mask, validate_mode
 from r2wrap.sb3.buffer import R2BufferMixin
@@ -95,7 +95,8 @@ def add_demonstrations(
         horizon: L (default 5; an R² buffer's own).
         bonus: b for a plain buffer (default: ``max_bonus(R, L, gamma)``).
         success_reward: R (default: the R² buffer's, else 100).
-        gamma: the learner's discount, for the default bonus.
+        gamma: the learner's discount, for the default bonus of a plain buffer (without it, the
+            undiscounted bound R/L, with an :class:`~r2wrap.errors.UndiscountedBoundWarning`).
         relabel: False writes the rewards as they are (SAC-Demo).
         mode: "add" or "replace".
         allow_above_bound: warn instead of raising when ``bonus`` is above eq. (1).
@@ -146,8 +147,10 @@ def add_demonstrations(
     b = 0.0  # validated before anything is written: a bad input leaves the buffer as it was
     if relabel and not is_r2:
         r = 100.0 if success_reward is None else success_reward
-        bound_b = max_bonus(r, L, gamma)
-        b = bound_b if bonus is None else check_bonus(bonus, r, L, gamma, allow_above_bound=allow_above_bound)
+        if bonus is None:
+            b = default_bonus(r, L, gamma, owner="add_demonstrations")
+        else:
+            b = check_bonus(bonus, r, L, gamma, allow_above_bound=allow_above_bound)
     lengths = t.lengths
     ends = np.cumsum(lengths) - 1
     mask = bonus_mask(lengths, np.asarray(t.success, dtype=bool)[ends], L) if relabel else np.zeros(n, bool)
