@@ -26,7 +26,15 @@ def _env(n_envs: int = 1):
 
 def _hyper(method: str) -> dict:
     keys = set(defaults(method))
-    return {k: v for k, v in TINY.items() if k in keys}
+    small = {"gradient_steps": 1, "n_critics": 3} if method == "rlpd" else {}  # the recipe's cost, kept small
+    return {**{k: v for k, v in TINY.items() if k in keys}, **small}
+
+
+def _demo_store(model):
+    """Where a built model keeps its demonstrations: its own demo buffer, the mix buffer's store, or the buffer."""
+    return (
+        getattr(model, "demo_buffer", None) or getattr(model.replay_buffer, "demo_buffer", None) or model.replay_buffer
+    )
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -48,9 +56,14 @@ def test_each_method_trains_saves_and_loads_with_two_envs(method: str, tmp_path)
     for key in ("lambda_n", "lambda_bc", "q_filter", "sail_alpha", "sail_clip"):
         if hasattr(model, key):
             assert getattr(loaded, key) == getattr(model, key)
-    if hasattr(loaded, "demo_buffer"):
-        assert loaded.demo_buffer is None  # not saved: write the demos again to go on
-        loaded.add_demonstrations(demos)
+    if demos is not None:  # model.save keeps the demos, for every learner
+        a, b = _demo_store(model), _demo_store(loaded)
+        assert b is not loaded.replay_buffer or method in ("demo", "fd", "sail")  # those: demos in the main buffer
+        if b is not loaded.replay_buffer:
+            assert b.size() == a.size() > 0
+            # R² stores: the bonus follows each model's own schedule (a loaded model's starts afresh)
+            for key in ("observations", "actions", "raw_rewards" if hasattr(a, "raw_rewards") else "rewards", "dones"):
+                np.testing.assert_array_equal(getattr(b, key), getattr(a, key))
     loaded.learn(20, reset_num_timesteps=False)
 
 
@@ -75,13 +88,16 @@ def test_bconly_takes_no_env_step() -> None:
 def test_r2_and_stir2_label_demos_and_demo_does_not() -> None:
     demos = toy_demos(2, 6)
     r2, _ = build("r2", _env(), demos=demos, seed=0, hyper={"net_arch": [8]})
-    assert (r2.replay_buffer.rewards[:12, 0] > 0).sum() == 2 * 6  # 5 bonus steps + the success step each
+    assert (_demo_store(r2).rewards[:12, 0] > 0).sum() == 2 * 6  # 5 bonus steps + the success step each
+    r2_flat, _ = build("r2", _env(), demos=demos, seed=0, hyper={"net_arch": [8], "demo_fraction": 0})
+    np.testing.assert_array_equal(r2_flat.replay_buffer.rewards[:12, 0], _demo_store(r2).rewards[:12, 0])
     st, _ = build("stir2", _env(), demos=demos, seed=0, hyper={"net_arch": [8]})
-    np.testing.assert_allclose(st.demo_buffer.rewards[:12, 0], r2.replay_buffer.rewards[:12, 0])
-    for method in ("demo", "fd", "sail", "bc"):
-        model, _ = build(method, _env(), demos=demos, seed=0, hyper={"net_arch": [8]})
-        buf = getattr(model, "demo_buffer", None) or model.replay_buffer
-        np.testing.assert_array_equal(buf.rewards[:12, 0], demos.rewards)
+    np.testing.assert_allclose(st.demo_buffer.rewards[:12, 0], _demo_store(r2).rewards[:12, 0])
+    for method in ("demo", "fd", "sail", "bc", "rlpd"):
+        for fraction in (0.0, 0.5):
+            hyper = {"net_arch": [8]} if method == "bc" else {"net_arch": [8], "demo_fraction": fraction}
+            model, _ = build(method, _env(), demos=demos, seed=0, hyper=hyper)
+            np.testing.assert_array_equal(_demo_store(model).rewards[:12, 0], demos.rewards)
 
 
 def test_defaults_are_the_authors() -> None:
@@ -115,6 +131,18 @@ def test_defaults_are_the_authors() -> None:
         ("stir2", {"sail_clip": float("nan")}, "`sail_clip`"),
         ("fd", {"n_steps": 0}, "`n_steps` should be an integer >= 1"),
         ("sac", {"lambda_bc": 2.0}, r"does not know: \['lambda_bc'\]. Valid keys"),
+        ("r2", {"demo_fraction": 1.5}, r"`demo_fraction` should be a number in \[0, 1\]. Received 1.5"),
+        ("demo", {"demo_fraction": -0.1}, r"`demo_fraction` should be a number in \[0, 1\]. Received -0.1"),
+        ("r2", {"demo_fraction": True}, "`demo_fraction` should be a number"),
+        ("r2", {"demo_fraction": None}, r"None only for \['bc', 'bconly', 'stir2'\]"),
+        ("sac", {"demo_fraction": 0.5}, "method 'sac' learns without demonstrations"),
+        ("bc", {"demo_fraction": 2}, "`demo_fraction` should be a number in"),
+        ("r2", {"critic_layer_norm": "yes"}, "`critic_layer_norm` should be true or false. Received 'yes'"),
+        ("fd", {"n_critics": 0}, "`n_critics` should be an integer >= 1. Received 0"),
+        ("sail", {"gradient_steps": 0}, "`gradient_steps` should be an integer >= 1"),
+        ("stir2", {"learning_rate": -5e-3}, "`learning_rate` should be a number > 0"),
+        ("rlpd", {"target_critics": 6}, r"`target_critics` should be None or an integer in \[1, n_critics=5\]"),
+        ("rlpd", {"target_critics": 0}, "`target_critics`"),
     ],
 )
 def test_bad_input_is_refused_by_name(method, hyper, match) -> None:
@@ -140,4 +168,83 @@ def test_labelled_demos_are_written_from_their_raw_rewards() -> None:
     for method in ("demo", "r2"):
         a, _ = build(method, _env(), demos=raw, seed=0, hyper={"net_arch": [8]})
         b, _ = build(method, _env(), demos=labelled, seed=0, hyper={"net_arch": [8]})
-        np.testing.assert_array_equal(a.replay_buffer.rewards[:12], b.replay_buffer.rewards[:12])
+        np.testing.assert_array_equal(_demo_store(a).rewards[:12], _demo_store(b).rewards[:12])
+
+
+RECIPE = ("demo_fraction", "critic_layer_norm", "n_critics", "gradient_steps", "learning_rate")
+
+
+def test_every_method_takes_the_recipe_settings_each_its_own_key() -> None:
+    for method in METHODS:
+        d = defaults(method)
+        assert all(key in d for key in RECIPE), method
+        assert (d["n_critics"], d["critic_layer_norm"]) == ((5, True) if method == "rlpd" else (2, False))
+    assert defaults("r2")["demo_fraction"] == 0.5 and defaults("rlpd")["gradient_steps"] == 2
+    assert [defaults(m)["demo_fraction"] for m in ("sac", "demo", "fd", "sail")] == [0.0] * 4
+
+
+def test_recipe_settings_reach_the_model() -> None:
+    from stable_baselines3.common.buffers import ReplayBuffer
+    from torch import nn
+
+    from r2wrap.sb3.demo_mix import DemoMixMixin
+
+    hyper = {"net_arch": [8], "critic_layer_norm": True, "n_critics": 3, "gradient_steps": 4, "learning_rate": 5e-3}
+    for method in ("sac", "demo", "fd", "sail", "r2", "bc", "stir2", "rlpd"):
+        model, _ = build(method, _env(), demos=None if method == "sac" else toy_demos(2, 5), seed=0, hyper=hyper)
+        assert model.critic.n_critics == 3 and model.gradient_steps == 4 and model.learning_rate == 5e-3
+        norms = [m for m in model.critic.modules() if isinstance(m, nn.LayerNorm)]
+        assert len(norms) == 3, method  # one per hidden layer of each critic; none in the actor
+        assert not any(isinstance(m, nn.LayerNorm) for m in model.actor.modules())
+        mixed = isinstance(model.replay_buffer, DemoMixMixin)
+        assert mixed == (method in ("r2", "rlpd")), method  # the others keep demo_fraction 0 / their own batch
+    plain, _ = build("demo", _env(), demos=toy_demos(2, 5), seed=0, hyper={"net_arch": [8]})
+    assert type(plain.replay_buffer) is ReplayBuffer and plain.critic.n_critics == 2
+    assert not any(isinstance(m, nn.LayerNorm) for m in plain.critic.modules())
+
+
+def test_r2_without_demos_and_an_explicit_fraction_without_demos() -> None:
+    from r2wrap.sb3 import R2ReplayBuffer
+
+    model, _ = build("r2", _env(), demos=None, seed=0, hyper={"net_arch": [8]})  # the default fraction: no mix
+    assert type(model.replay_buffer) is R2ReplayBuffer
+    for method in ("r2", "fd"):
+        with pytest.raises(InvalidParameterError, match="pass demonstrations .* or set demo_fraction=0"):
+            build(method, _env(), demos=None, seed=0, hyper={"net_arch": [8], "demo_fraction": 0.5})
+
+
+def test_r2_with_demo_fraction_zero_is_the_previous_r2_exactly() -> None:
+    """demo_fraction=0: SAC + R2ReplayBuffer with the demos in it, as before the demo mix, update for update."""
+    import torch as th
+    from stable_baselines3 import SAC
+
+    from r2wrap.sb3 import R2ReplayBuffer, add_demonstrations
+
+    demos = toy_demos(3, 5)
+    hyper = {"net_arch": [8], "learning_starts": 30, "batch_size": 16}
+    new, _ = build("r2", _env(), demos=demos, seed=4, hyper={**hyper, "demo_fraction": 0})
+    new.learn(90)  # before the next model reseeds the global generators
+    d = defaults("r2")
+    rb = dict(horizon=5, bonus=None, success_reward=100.0, mode="add", gamma=0.95,
+              schedule_kwargs={"adaptive": True, "decay": True})  # fmt: skip
+    old = SAC("MlpPolicy", _env(), learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], learning_starts=30,
+              batch_size=16, tau=d["tau"], gamma=0.95, train_freq=1, gradient_steps=1, ent_coef="auto_0.2",
+              policy_kwargs={"net_arch": [8], "n_critics": 2, "optimizer_kwargs": {"weight_decay": 1e-4}},
+              replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=rb, seed=4)  # fmt: skip
+    add_demonstrations(old.replay_buffer, demos, horizon=5, relabel=True)
+    old.learn(90)
+    for a, b in zip(new.policy.parameters(), old.policy.parameters(), strict=True):
+        th.testing.assert_close(a, b)
+    np.testing.assert_array_equal(new.replay_buffer.rewards, old.replay_buffer.rewards)
+
+
+def test_bc_demo_fraction_splits_one_batch() -> None:
+    model, _ = build("bc", _env(), demos=toy_demos(2, 5), seed=0, hyper={"net_arch": [8], "demo_fraction": 0.25})
+    model.learn(60)
+    np.random.seed(0)
+    batch = model._sample(16)
+    assert len(batch.rewards) == 16 and int(batch.is_demo.sum()) == 4
+    default, _ = build("bc", _env(), demos=toy_demos(2, 5), seed=0, hyper={"net_arch": [8], "batch_size": 16})
+    default.learn(60)
+    batch = default._sample(16)
+    assert len(batch.rewards) == 16 + 64 and int(batch.is_demo.sum()) == 64  # None: batch_size + demo_batch_size

@@ -8,10 +8,16 @@ demo      ``SACDemo``  demonstrations in the replay buffer, raw rewards
 fd        ``SACfD``    + ``lambda_n`` · n-step TD loss (same rows as the 1-step loss); demos in buffer
 bc        ``SACBC``    separate demo buffer mixed into every batch; + ``lambda_bc`` · Σ BC loss
 sail      ``SACSAIL``  + ``sail_alpha`` · clip(max(Q̄, G) − V̄) in the TD target; demos in buffer
-r2        ``SAC``      ``R2ReplayBuffer`` (R² labels on demos and online successes); no subclass
+r2        ``SAC``      R² labels on demos and online successes; demos half of every batch
+                       (``R2DemoMixReplayBuffer``, ``demo_fraction=0.5``; 0: ``R2ReplayBuffer``)
 stir2     ``STIR2``    R² + n-step + BC + SAIL, each weight configurable
 bconly    ``BCOnly``   behaviour cloning on the demos alone, no env step (the floor)
+rlpd      ``RLPD``     RLPD (Ball et al. 2023): 50/50 demo mix, LayerNorm critic, critic ensemble
+                       with a min over 2 random target critics, several critic updates per step
 ========  ===========  ==========================================================================
+
+Every method also takes the shared recipe settings, each its own key of :func:`defaults`:
+``demo_fraction``, ``critic_layer_norm``, ``n_critics``, ``gradient_steps``, ``learning_rate``.
 
 ``METHODS``, :func:`defaults` and :func:`build` need no torch until a model is built; the learner
 classes load on first access (``from r2wrap.baselines import SACBC``). All of them share one
@@ -27,6 +33,7 @@ from r2wrap.baselines.registry import METHODS, build, defaults, method_keys
 
 __all__ = [
     "METHODS",
+    "RLPD",
     "SACBC",
     "SACSAIL",
     "STIR2",
@@ -45,6 +52,7 @@ _LAZY = {
     "SACSAIL": "r2wrap.baselines.sail",
     "STIR2": "r2wrap.baselines.stir2",
     "BCOnly": "r2wrap.baselines.bconly",
+    "RLPD": "r2wrap.baselines.rlpd",
 }
 
 

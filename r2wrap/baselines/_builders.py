@@ -6,21 +6,45 @@ from collections.abc import Callable
 from typing import Any
 
 from r2wrap._deps import require
+from r2wrap.errors import InvalidParameterError
 from r2wrap.transitions import Transitions
 
 require("stable_baselines3")
 
 from stable_baselines3 import SAC  # noqa: E402
+from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
 
+from r2wrap.baselines._buffers import NStepPairReplayBuffer, ReturnReplayBuffer  # noqa: E402
 from r2wrap.baselines.bc import SACBC  # noqa: E402
 from r2wrap.baselines.bconly import BCOnly  # noqa: E402
 from r2wrap.baselines.demo import SACDemo  # noqa: E402
 from r2wrap.baselines.fd import SACfD  # noqa: E402
+from r2wrap.baselines.rlpd import RLPD, LayerNormSACPolicy  # noqa: E402
 from r2wrap.baselines.sail import SACSAIL  # noqa: E402
 from r2wrap.baselines.stir2 import STIR2  # noqa: E402
 from r2wrap.sb3 import R2ReplayBuffer, add_demonstrations  # noqa: E402
+from r2wrap.sb3.demo_mix import DemoMixMixin, DemoMixReplayBuffer, R2DemoMixReplayBuffer  # noqa: E402
 
 Built = tuple[Any, list[Any]]
+
+
+class DemoMixNStepPairReplayBuffer(DemoMixMixin, NStepPairReplayBuffer):
+    """SAC-fD's buffer (1-step and n-step views of one batch) with the demo mix."""
+
+
+class DemoMixReturnReplayBuffer(DemoMixMixin, ReturnReplayBuffer):
+    """SAC-SAIL's buffer (stored returns-to-go) with the demo mix; the demos' returns live in the store."""
+
+
+# The learner's own buffer -> the same buffer with the demos kept apart (demo_fraction > 0).
+_MIXED: dict[type, type] = {
+    ReplayBuffer: DemoMixReplayBuffer,
+    R2ReplayBuffer: R2DemoMixReplayBuffer,
+    NStepPairReplayBuffer: DemoMixNStepPairReplayBuffer,
+    ReturnReplayBuffer: DemoMixReturnReplayBuffer,
+}
+# The buffer each demo-in-buffer learner uses when the hyper names none.
+_OWN_BUFFER: dict[type, type] = {SACDemo: ReplayBuffer, SACfD: NStepPairReplayBuffer, SACSAIL: ReturnReplayBuffer}
 
 
 def _r2_buffer_kwargs(own: dict[str, Any], kw: dict[str, Any]) -> dict[str, Any]:
@@ -36,17 +60,54 @@ def _r2_buffer_kwargs(own: dict[str, Any], kw: dict[str, Any]) -> dict[str, Any]
     return {**r2, **(kw.pop("replay_buffer_kwargs", None) or {})}
 
 
+def _mixed(kw: dict[str, Any], base: type, demos: Transitions, fraction: float, relabel: bool) -> dict[str, Any]:
+    """``kw`` with ``base`` swapped for its demo-mix form, the demos written into its store.
+
+    The demos travel in ``replay_buffer_kwargs``, which SB3 saves with the model: ``Cls.load``
+    rebuilds the buffer and writes them again, so ``model.save`` keeps them.
+    """
+    mixed = base if issubclass(base, DemoMixMixin) else _MIXED.get(base)
+    if mixed is None:
+        raise InvalidParameterError(
+            f"`demo_fraction` > 0 needs a demo-mix form of the replay buffer; {base.__name__} has none here "
+            f"(known: {sorted(c.__name__ for c in _MIXED)}). Pass a class built on "
+            "r2wrap.sb3.demo_mix.DemoMixMixin as replay_buffer_class, or set demo_fraction=0"
+        )
+    rb = dict(kw.get("replay_buffer_kwargs") or {})
+    rb.update(demo_fraction=fraction, demos=demos, demo_options={"relabel": relabel, "gamma": kw["gamma"]})
+    return {**kw, "replay_buffer_class": mixed, "replay_buffer_kwargs": rb}
+
+
 def _make(cls: Any, env: Any, own: dict[str, Any], kw: dict[str, Any], common: dict[str, Any]) -> Any:
-    return cls("MlpPolicy", env, **own, **kw, seed=common["seed"], tensorboard_log=common["tensorboard_log"])
+    policy = LayerNormSACPolicy if common["recipe"]["critic_layer_norm"] else "MlpPolicy"
+    return cls(policy, env, **own, **kw, seed=common["seed"], tensorboard_log=common["tensorboard_log"])
 
 
 def _sac(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
     return _make(SAC, env, own, kw, common), []
 
 
-def _learner(cls: Any) -> Callable[..., Built]:
+def _demo_in_buffer(cls: Any) -> Callable[..., Built]:
+    """SAC-Demo, SAC-fD, SAC-SAIL, RLPD: demos in the replay buffer, raw rewards; mixed if demo_fraction > 0."""
+
     def build(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
+        fraction = common["recipe"]["demo_fraction"]
+        if demos is not None and fraction > 0:
+            base = kw.get("replay_buffer_class") or _OWN_BUFFER.get(cls, ReplayBuffer)
+            return _make(cls, env, own, _mixed(kw, base, demos, fraction, relabel=False), common), []
         model = _make(cls, env, own, kw, common)
+        if demos is not None:
+            model.add_demonstrations(demos)
+        return model, []
+
+    return build
+
+
+def _own_demo_batch(cls: Any) -> Callable[..., Built]:
+    """SAC-BC, BC-only: a demo buffer of their own; ``demo_fraction`` goes to the learner."""
+
+    def build(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
+        model = _make(cls, env, {**own, "demo_fraction": common["recipe"]["demo_fraction"]}, kw, common)
         if demos is not None:
             model.add_demonstrations(demos)
         return model, []
@@ -56,7 +117,11 @@ def _learner(cls: Any) -> Callable[..., Built]:
 
 def _r2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
     rb = _r2_buffer_kwargs(own, kw)
-    model = _make(SAC, env, own, {**kw, "replay_buffer_class": R2ReplayBuffer, "replay_buffer_kwargs": rb}, common)
+    kw = {**kw, "replay_buffer_class": R2ReplayBuffer, "replay_buffer_kwargs": rb}
+    fraction = common["recipe"]["demo_fraction"]
+    if demos is not None and fraction > 0:
+        return _make(SAC, env, own, _mixed(kw, R2ReplayBuffer, demos, fraction, relabel=True), common), []
+    model = _make(SAC, env, own, kw, common)  # demo_fraction=0: the demos in the main buffer, as before
     if demos is not None:
         add_demonstrations(model.replay_buffer, demos, horizon=rb["horizon"], mode=rb["mode"], relabel=True)
     return model, []
@@ -64,6 +129,7 @@ def _r2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, 
 
 def _stir2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
     rb = _r2_buffer_kwargs(own, kw)
+    own = {**own, "demo_fraction": common["recipe"]["demo_fraction"]}
     model = _make(STIR2, env, own, {**kw, "replay_buffer_kwargs": rb}, common)
     assert demos is not None  # registry.NEEDS_DEMOS
     model.add_demonstrations(demos, horizon=rb["horizon"], mode=rb["mode"])
@@ -72,11 +138,12 @@ def _stir2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[st
 
 BUILDERS: dict[str, Callable[..., Built]] = {
     "sac": _sac,
-    "demo": _learner(SACDemo),
-    "fd": _learner(SACfD),
-    "bc": _learner(SACBC),
-    "sail": _learner(SACSAIL),
+    "demo": _demo_in_buffer(SACDemo),
+    "fd": _demo_in_buffer(SACfD),
+    "bc": _own_demo_batch(SACBC),
+    "sail": _demo_in_buffer(SACSAIL),
     "r2": _r2,
     "stir2": _stir2,
-    "bconly": _learner(BCOnly),
+    "bconly": _own_demo_batch(BCOnly),
+    "rlpd": _demo_in_buffer(RLPD),
 }

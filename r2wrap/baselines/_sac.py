@@ -2,7 +2,7 @@
 
 SB3's ``SAC.train`` is one monolithic loop, so the learners cannot change its critic target or its
 actor loss by overriding a method. :class:`HookedSAC` restates that loop (SB3 2.9.2, same order of
-operations: entropy coefficient, critic, actor, Polyak update) with four hooks; with none
+operations: entropy coefficient, critic, actor, Polyak update) with five hooks; with none
 overridden it is SB3's SAC update, which ``tests/test_baselines_core.py`` checks step by step.
 """
 
@@ -105,6 +105,7 @@ class HookedSAC(SAC):
         - ``_extra_critic_losses(batch, current_q, ent_coef) -> dict``: added to the critic loss
           (SAC-fD's n-step TD loss).
         - ``_extra_actor_losses(batch) -> dict``: added to the actor loss (SAC-BC's BC loss).
+        - ``_actor_q(q_pi) -> (B, 1)``: the critics' values the actor maximises (min; RLPD: mean).
 
         The extra terms are logged under ``train/<name>``, as are values passed to ``_log``.
         ``demo_relabel`` says whether :meth:`add_demonstrations` writes R² labels.
@@ -154,6 +155,10 @@ class HookedSAC(SAC):
     def _extra_actor_losses(self, batch: Batch) -> dict[str, th.Tensor]:
         return {}
 
+    def _actor_q(self, q_pi: th.Tensor) -> th.Tensor:
+        """The critics' (B, n) values of the policy's actions, reduced to the (B, 1) the actor maximises."""
+        return th.min(q_pi, dim=1, keepdim=True)[0]
+
     def _log(self, key: str, value: float) -> None:
         """Log ``value`` under ``train/<key>`` (the mean over this ``train`` call)."""
         self._logs[key].append(float(value))
@@ -187,7 +192,7 @@ class HookedSAC(SAC):
 
     def _actor_step(self, batch: Batch, actions_pi: th.Tensor, log_prob: th.Tensor, ent_coef: th.Tensor) -> None:
         q_pi = th.cat(self.critic(batch.observations, actions_pi), dim=1)
-        loss = (ent_coef * log_prob - th.min(q_pi, dim=1, keepdim=True)[0]).mean()
+        loss = (ent_coef * log_prob - self._actor_q(q_pi)).mean()
         self._log("actor_sac_loss", loss.item())
         for name, extra in self._extra_actor_losses(batch).items():
             self._log(name, extra.item())

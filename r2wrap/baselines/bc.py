@@ -8,8 +8,9 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 
 from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches
-from r2wrap.errors import InvalidParameterError, R2Error
+from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
 from r2wrap.sb3.buffer import R2BufferMixin
+from r2wrap.sb3.demo_mix import demo_rows, validate_demo_fraction
 from r2wrap.transitions import Transitions
 
 __all__ = ["SACBC", "bc_loss"]
@@ -44,7 +45,12 @@ class SACBC(HookedSAC):
         passed it and learning failed, while the unfiltered term made SAC learn reach and
         button-press in 10k steps. Logs ``train/bc_loss`` (unweighted), ``train/bc_term`` and, with
         the Q-filter, ``train/q_filter_pass`` (fraction kept). Call :meth:`add_demonstrations`
-        before ``learn`` and again after ``load`` (the demo buffer is not saved).
+        before ``learn``; ``model.save`` keeps the demo buffer and ``SACBC.load`` brings it back
+        (with an R² buffer, it follows the loaded model's schedule from the next update on).
+        ``demo_fraction`` (the recipe option every method shares) changes the split: None (default)
+        draws ``batch_size`` online and ``demo_batch_size`` demo rows; a number f draws one batch of
+        ``batch_size`` rows, ``round(batch_size·f)`` of them demo rows (as
+        :class:`r2wrap.sb3.DemoMixReplayBuffer`), and ``demo_batch_size`` is not used.
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
@@ -60,6 +66,7 @@ class SACBC(HookedSAC):
         lambda_bc: λ_BC ≥ 0 (authors: 2).
         q_filter: keep only demo rows where the critic prefers the demo action.
         demo_batch_size: demo rows per update (64 as the prototype; ``batch_size`` are online rows).
+        demo_fraction: None, or the share of one batch of ``batch_size`` rows drawn from the demos, in [0, 1].
         **kwargs: SB3 SAC's.
     """
 
@@ -73,6 +80,7 @@ class SACBC(HookedSAC):
         lambda_bc: float = 2.0,
         q_filter: bool = False,
         demo_batch_size: int = 64,
+        demo_fraction: float | None = None,
         **kwargs: Any,
     ) -> None:
         if lambda_bc < 0:
@@ -80,14 +88,13 @@ class SACBC(HookedSAC):
         if isinstance(demo_batch_size, bool) or not isinstance(demo_batch_size, int) or demo_batch_size < 1:
             raise InvalidParameterError(f"`demo_batch_size` should be an integer >= 1. Received {demo_batch_size!r}")
         self.lambda_bc, self.q_filter, self.demo_batch_size = float(lambda_bc), bool(q_filter), demo_batch_size
+        self.demo_fraction = None if demo_fraction is None else validate_demo_fraction(demo_fraction)
         super().__init__(policy, env, **kwargs)
 
     def _setup_model(self) -> None:
         super()._setup_model()
-        self.demo_buffer = None
-
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "demo_buffer"]
+        # SB3's load() puts the saved attributes in place and then calls _setup_model: keep the demos.
+        self.__dict__.setdefault("demo_buffer", None)
 
     def add_demonstrations(self, demos: Transitions, **kwargs: Any) -> int:
         """Write ``demos`` into a demo buffer of the replay buffer's class, sized to hold them all."""
@@ -110,16 +117,28 @@ class SACBC(HookedSAC):
         )
         return self._write_demos(self.demo_buffer, demos, **kwargs)
 
-    def _sample_demos(self) -> Batch:
+    def _sample_demos(self, n: int | None = None) -> Batch:
         buf = self.demo_buffer
         if buf is None:
-            raise R2Error(f"{type(self).__name__} has no demonstrations: call model.add_demonstrations(demos)")
+            raise NoDemonstrationsError(
+                f"{type(self).__name__} has no demonstrations: call model.add_demonstrations(demos) before learn()"
+            )
         if isinstance(buf, R2BufferMixin):
+            if isinstance(self.replay_buffer, R2BufferMixin):
+                buf.schedule = self.replay_buffer.schedule  # one schedule, also after load() or a resume
             buf.sync_bonus()  # the schedule shared with the online buffer may have moved on
-        return as_batch(buf.sample(self.demo_batch_size, env=self._vec_normalize_env))
+        return as_batch(buf.sample(self.demo_batch_size if n is None else n, env=self._vec_normalize_env))
 
     def _sample(self, batch_size: int) -> Batch:
-        return cat_batches(super()._sample(batch_size), self._sample_demos())
+        if self.demo_fraction is None:
+            return cat_batches(super()._sample(batch_size), self._sample_demos())
+        n_demo = demo_rows(batch_size, self.demo_fraction)
+        if n_demo == 0:
+            return super()._sample(batch_size)
+        if n_demo == batch_size:
+            demo = self._sample_demos(n_demo)
+            return demo._replace(is_demo=th.ones(n_demo, 1, dtype=th.bool, device=demo.rewards.device))
+        return cat_batches(super()._sample(batch_size - n_demo), self._sample_demos(n_demo))
 
     def _extra_actor_losses(self, batch: Batch) -> dict[str, th.Tensor]:
         out = super()._extra_actor_losses(batch)

@@ -17,7 +17,7 @@ from r2wrap.transitions import Transitions
 
 __all__ = ["METHODS", "build", "defaults", "method_keys"]
 
-METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly")
+METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly", "rlpd")
 
 # The authors' settings (METHOD-NOTES.md, "Training set-up the authors used"), except the learning
 # rate: the authors' 5e-3 was not tried here, 1e-3 helped SAC-R² a little over 3e-4 on this machine.
@@ -34,6 +34,23 @@ _SAC: dict[str, Any] = {
     "net_arch": [64, 64],
     "weight_decay": 1e-4,
 }
+# The training recipe every method takes alike, each its own setting (RLPD's pieces, issue 12):
+# the share of each batch drawn from the demonstrations, LayerNorm in the critic, the number of
+# critics. `gradient_steps` (updates per env step) and `learning_rate` are in _SAC above.
+_RECIPE: dict[str, Any] = {"demo_fraction": 0.0, "critic_layer_norm": False, "n_critics": 2}
+# Methods whose own recipe differs. r2: RLPD's symmetric sampling (demos, when there are any, are
+# half of every batch). bc/stir2/bconly: None keeps their own demo batch (``batch_size`` online +
+# ``demo_batch_size`` demo rows); a number splits one batch of ``batch_size`` rows instead.
+# rlpd: RLPD's recipe scaled to 2 CPU cores (UTD 20 -> 2, 10 critics -> 5; RLPD.__doc__).
+_RECIPE_BY_METHOD: dict[str, dict[str, Any]] = {
+    "r2": {"demo_fraction": 0.5},
+    "bc": {"demo_fraction": None},
+    "stir2": {"demo_fraction": None},
+    "bconly": {"demo_fraction": None},
+    "rlpd": {"demo_fraction": 0.5, "critic_layer_norm": True, "n_critics": 5, "gradient_steps": 2},
+}
+# Methods that keep a demo buffer of their own and accept demo_fraction=None.
+OWN_DEMO_BATCH: frozenset[str] = frozenset({"bc", "stir2", "bconly"})
 _R2: dict[str, Any] = {
     "horizon": 5,
     "bonus": None,
@@ -55,9 +72,10 @@ _METHOD_KEYS: dict[str, dict[str, Any]] = {
     "r2": _R2,
     "stir2": {**_R2, **_NSTEP, **_BC, **_SAIL},
     "bconly": {"bc_updates": None, "demo_batch_size": 64},
+    "rlpd": {"target_critics": 2},
 }
 # Which methods refuse to run without demonstrations (the others run with demos=None).
-NEEDS_DEMOS: frozenset[str] = frozenset({"demo", "bc", "stir2", "bconly"})
+NEEDS_DEMOS: frozenset[str] = frozenset({"demo", "bc", "stir2", "bconly", "rlpd"})
 
 # SB3 SAC keyword arguments that `hyper` may also carry (besides the ones in _SAC).
 _SAC_EXTRA = frozenset(
@@ -100,15 +118,22 @@ def defaults(method: str) -> dict[str, Any]:
 
     Note:
         SB3 SAC keyword arguments plus ``net_arch`` and ``weight_decay`` (both go into
-        ``policy_kwargs``) and the method's own weights: ``lambda_n``/``n_steps`` (n-step TD),
+        ``policy_kwargs``), the recipe every method takes alike — ``demo_fraction`` (the share of
+        each batch drawn from the demonstrations, kept apart in an
+        :class:`r2wrap.sb3.DemoMixReplayBuffer`), ``critic_layer_norm`` (LayerNorm in the critic),
+        ``n_critics``, ``gradient_steps`` (updates per env step), ``learning_rate`` — and the
+        method's own weights: ``lambda_n``/``n_steps`` (n-step TD),
         ``lambda_bc``/``q_filter``/``demo_batch_size`` (BC term), ``sail_alpha``/``sail_clip`` (SAIL),
         ``horizon``/``bonus``/``success_reward``/``mode``/``adaptive``/``decay`` (R²),
-        ``bc_updates`` (BC-only; None: as many updates as ``total_timesteps``).
+        ``bc_updates`` (BC-only; None: as many updates as ``total_timesteps``),
+        ``target_critics`` (RLPD: the TD target's min over that many random critics).
 
     Example:
         >>> d = defaults("stir2")
         >>> d["lambda_bc"], d["q_filter"], d["lambda_n"], d["sail_alpha"], d["gamma"], d["net_arch"]
         (2.0, False, 1.0, 0.9, 0.95, [64, 64])
+        >>> [defaults(m)["demo_fraction"] for m in ("sac", "demo", "r2", "stir2", "rlpd")]
+        [0.0, 0.0, 0.5, None, 0.5]
         >>> defaults("ddpg")
         Traceback (most recent call last):
         ...
@@ -118,7 +143,7 @@ def defaults(method: str) -> dict[str, Any]:
         InvalidParameterError: an unknown method.
     """
     m = _check_method(method)
-    return copy.deepcopy({**_SAC, **_METHOD_KEYS[m]})
+    return copy.deepcopy({**_SAC, **_RECIPE, **_RECIPE_BY_METHOD.get(m, {}), **_METHOD_KEYS[m]})
 
 
 def _validate_hyper(method: str, hyper: dict[str, Any] | None) -> dict[str, Any]:
@@ -144,7 +169,47 @@ def _validate_hyper(method: str, hyper: dict[str, Any] | None) -> dict[str, Any]
             raise InvalidParameterError(f"`{key}` should be an integer >= 1. Received {h[key]!r}")
     if h.get("bc_updates") is not None and (not isinstance(h["bc_updates"], int) or h["bc_updates"] < 1):
         raise InvalidParameterError(f"`bc_updates` should be None or an integer >= 1. Received {h['bc_updates']!r}")
+    _validate_recipe(method, h)
     return h
+
+
+def _is_int(value: object, minimum: int) -> bool:
+    return bool(isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum)
+
+
+def _validate_recipe(method: str, h: dict[str, Any]) -> None:
+    """The shared recipe settings (the registry imports no torch: the checks are restated here)."""
+    f = h["demo_fraction"]
+    if f is None:
+        if method not in OWN_DEMO_BATCH:
+            raise InvalidParameterError(
+                f"`demo_fraction` should be a number in [0, 1] (None only for {sorted(OWN_DEMO_BATCH)}). Received None"
+            )
+    elif isinstance(f, bool) or not isinstance(f, int | float) or not 0.0 <= f <= 1.0:
+        raise InvalidParameterError(f"`demo_fraction` should be a number in [0, 1]. Received {f!r}")
+    elif method == "sac" and f > 0:
+        raise InvalidParameterError(
+            f"method 'sac' learns without demonstrations: `demo_fraction` should be 0. Received {f!r} "
+            "(method 'demo' with demo_fraction > 0 is SAC with the demo mix)"
+        )
+    if not isinstance(h["critic_layer_norm"], bool):
+        raise InvalidParameterError(f"`critic_layer_norm` should be true or false. Received {h['critic_layer_norm']!r}")
+    if not _is_int(h["n_critics"], 1):
+        raise InvalidParameterError(f"`n_critics` should be an integer >= 1. Received {h['n_critics']!r}")
+    gs = h["gradient_steps"]
+    if not (_is_int(gs, 1) or (_is_int(gs, -1) and gs == -1)):
+        raise InvalidParameterError(
+            f"`gradient_steps` should be an integer >= 1 (or -1: as many as env steps). Received {gs!r}"
+        )
+    lr = h["learning_rate"]
+    if not callable(lr) and (isinstance(lr, bool) or not isinstance(lr, int | float) or not np.isfinite(lr) or lr <= 0):
+        raise InvalidParameterError(f"`learning_rate` should be a number > 0 (or a schedule). Received {lr!r}")
+    if "target_critics" in h:
+        tc = h["target_critics"]
+        if tc is not None and (not _is_int(tc, 1) or tc > h["n_critics"]):
+            raise InvalidParameterError(
+                f"`target_critics` should be None or an integer in [1, n_critics={h['n_critics']}]. Received {tc!r}"
+            )
 
 
 def _check_demos(method: str, env: Any, demos: Any) -> Transitions | None:
@@ -170,16 +235,18 @@ def _check_demos(method: str, env: Any, demos: Any) -> Transitions | None:
     return demos
 
 
-def _split(method: str, h: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """SB3 SAC kwargs (with net_arch/weight_decay folded into policy_kwargs) and the method's own."""
+def _split(method: str, h: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """SB3 SAC kwargs (net_arch/weight_decay/n_critics folded into policy_kwargs), the method's own, the recipe's."""
     own = {k: h.pop(k) for k in list(h) if k in _METHOD_KEYS[method]}
+    recipe = {"demo_fraction": h.pop("demo_fraction"), "critic_layer_norm": h.pop("critic_layer_norm")}
     policy_kwargs = dict(h.pop("policy_kwargs", None) or {})
     policy_kwargs.setdefault("net_arch", h.pop("net_arch"))
+    policy_kwargs.setdefault("n_critics", h.pop("n_critics"))
     wd = h.pop("weight_decay")
     if wd:
         policy_kwargs.setdefault("optimizer_kwargs", {}).setdefault("weight_decay", wd)
     h["policy_kwargs"] = policy_kwargs
-    return h, own
+    return h, own, recipe
 
 
 def build(
@@ -233,7 +300,14 @@ def build(
     m = _check_method(method)
     h = _validate_hyper(m, hyper)
     demos = _check_demos(m, env, demos)
-    sac_kwargs, own = _split(m, h)
+    sac_kwargs, own, recipe = _split(m, h)
+    if demos is None and recipe["demo_fraction"]:
+        if hyper and "demo_fraction" in hyper:
+            raise InvalidParameterError(
+                f"`demo_fraction`={recipe['demo_fraction']!r} draws part of every batch from demonstrations, "
+                "but there are none (demos=None): pass demonstrations (--demos) or set demo_fraction=0"
+            )
+        recipe["demo_fraction"] = 0.0  # r2 without demonstrations: R² on the online successes alone
     from r2wrap.baselines import _builders
 
-    return _builders.BUILDERS[m](env, demos, own, sac_kwargs, seed=seed, tensorboard_log=tensorboard_log)
+    return _builders.BUILDERS[m](env, demos, own, sac_kwargs, recipe=recipe, seed=seed, tensorboard_log=tensorboard_log)

@@ -1,0 +1,209 @@
+"""RLPD's recipe: a LayerNorm critic (for every learner) and the RLPD learner (Ball et al. 2023).
+
+RLPD ("Efficient Online Reinforcement Learning with Offline Data", arXiv 2302.02948) is SAC with
+four choices, each one setting here: symmetric sampling (half of every batch from the
+demonstrations: :class:`r2wrap.sb3.DemoMixReplayBuffer`, ``demo_fraction``), LayerNorm in the
+critic (:class:`LayerNormSACPolicy`, ``critic_layer_norm``), a critic ensemble whose target takes
+the minimum over a random subset (``n_critics``, ``target_critics``), and several critic updates
+per env step (``gradient_steps``).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_mlp
+from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.td3.policies import TD3Policy
+from torch import nn
+
+from r2wrap.baselines._sac import HookedSAC
+from r2wrap.errors import InvalidParameterError
+
+__all__ = ["RLPD", "LayerNormContinuousCritic", "LayerNormSACPolicy", "LayerNormTD3Policy"]
+
+
+class LayerNormContinuousCritic(ContinuousCritic):
+    """SB3's ``ContinuousCritic`` with a LayerNorm after every hidden linear layer, before its activation.
+
+    Note:
+        RLPD's critic (Dense → LayerNorm → ReLU per hidden layer; the output layer has none): the
+        normalisation bounds the critic's values on actions far from the data, which is what
+        keeps a critic trained on a few demonstrations from extrapolating wildly. The networks are
+        SB3's ``create_mlp`` with ``post_linear_modules=[nn.LayerNorm]``; everything else
+        (features extractor, ``n_critics``, forward) is SB3's critic.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> from stable_baselines3.common.torch_layers import FlattenExtractor
+        >>> obs = gym.spaces.Box(-1, 1, (3,)); act = gym.spaces.Box(-1, 1, (1,))
+        >>> critic = LayerNormContinuousCritic(obs, act, [8, 8], FlattenExtractor(obs), 3, n_critics=3)
+        >>> [type(m).__name__ for m in critic.qf0]
+        ['Linear', 'LayerNorm', 'ReLU', 'Linear', 'LayerNorm', 'ReLU', 'Linear']
+        >>> len(critic(th.zeros(5, 3), th.zeros(5, 1)))
+        3
+    """
+
+    def __init__(
+        self,
+        observation_space: Any,
+        action_space: Any,
+        net_arch: list[int],
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+        n_critics: int = 2,
+        share_features_extractor: bool = True,
+    ) -> None:
+        super().__init__(
+            observation_space,
+            action_space,
+            net_arch,
+            features_extractor,
+            features_dim,
+            activation_fn,
+            normalize_images,
+            n_critics,
+            share_features_extractor,
+        )
+        # Rebuild SB3's q-networks with the LayerNorms (same names, so state dicts keep their keys).
+        action_dim = get_action_dim(self.action_space)
+        self.q_networks = []
+        for idx in range(n_critics):
+            layers = create_mlp(
+                features_dim + action_dim, 1, net_arch, activation_fn, post_linear_modules=[nn.LayerNorm]
+            )
+            q_net = nn.Sequential(*layers)
+            self.add_module(f"qf{idx}", q_net)
+            self.q_networks.append(q_net)
+
+
+class LayerNormSACPolicy(SACPolicy):
+    """SB3's SAC policy whose critics are :class:`LayerNormContinuousCritic` (the actor is unchanged).
+
+    Note:
+        Pass it instead of ``"MlpPolicy"``: ``SAC(LayerNormSACPolicy, env, policy_kwargs=dict(n_critics=10))``;
+        it saves and loads as any SB3 policy class.
+    """
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
+        """SB3's ``make_critic`` with the LayerNorm critic."""
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return LayerNormContinuousCritic(**critic_kwargs).to(self.device)
+
+
+class LayerNormTD3Policy(TD3Policy):
+    """SB3's TD3/DDPG policy whose critics are :class:`LayerNormContinuousCritic`."""
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
+        """SB3's ``make_critic`` with the LayerNorm critic."""
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return LayerNormContinuousCritic(**critic_kwargs).to(self.device)
+
+
+class RLPD(HookedSAC):
+    """SAC the RLPD way: ``gradient_steps`` critic updates per env step, then one actor and α update.
+
+    Note:
+        With the demo mix (``replay_buffer_class=DemoMixReplayBuffer``, ``demo_fraction=0.5``), the
+        LayerNorm critic (:class:`LayerNormSACPolicy`) and ``policy_kwargs=dict(n_critics=N)``, this
+        is RLPD's learner (``ikostrikov/rlpd``, ``rlpd/agents/sac/sac_learner.py``) with SB3's SAC
+        losses:
+
+        - the TD target takes ``min`` over ``target_critics`` target critics drawn at random
+          (without replacement, one draw per update, torch's generator) out of ``n_critics``
+          (RLPD: 2 of 10; None: all, as SB3), minus ``α log π`` (the entropy backup is kept);
+        - each call of ``train(gradient_steps)`` makes ``gradient_steps`` critic updates (each its
+          own minibatch, Polyak update after each) and then **one** actor update and one entropy
+          coefficient update on the last minibatch (RLPD's ``update``: the update-to-data ratio
+          applies to the critic);
+        - the actor maximises the **mean** of the critics (RLPD's ``qs.mean(axis=0)``), not their min.
+
+        The rewards are the env's (no R² labels): this is the method a user would pick instead of R².
+        The settings that RLPD scales up on a GPU (UTD 20, 10 critics, [256, 256] nets, batch 256)
+        are scaled to a 2-core CPU in :func:`r2wrap.baselines.defaults` ("rlpd").
+
+    Example:
+        >>> from r2wrap.testing.envs import TaggedEnv
+        >>> model = RLPD(LayerNormSACPolicy, TaggedEnv(), target_critics=2, gradient_steps=3, learning_starts=10,
+        ...              policy_kwargs=dict(net_arch=[8], n_critics=4), seed=0)
+        >>> _ = model.learn(20)
+        >>> model.critic.n_critics, model._n_updates  # 10 env steps trained on, 3 critic updates each
+        (4, 30)
+
+    Args:
+        policy, env: as SB3's SAC (``LayerNormSACPolicy`` for RLPD's critic).
+        target_critics: how many target critics the TD target's min takes (≥ 1, ≤ ``n_critics``; None: all).
+        **kwargs: SB3 SAC's.
+
+    Raises:
+        InvalidParameterError: ``target_critics`` not None nor an integer in [1, n_critics].
+    """
+
+    def __init__(self, policy: Any, env: Any, target_critics: int | None = 2, **kwargs: Any) -> None:
+        if target_critics is not None and (
+            isinstance(target_critics, bool) or not isinstance(target_critics, int) or target_critics < 1
+        ):
+            raise InvalidParameterError(
+                f"`target_critics` should be None or an integer >= 1. Received {target_critics!r}"
+            )
+        self.target_critics = target_critics
+        super().__init__(policy, env, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        n, k = self.critic.n_critics, self.target_critics
+        if k is not None and k > n:
+            raise InvalidParameterError(f"`target_critics` should be at most n_critics ({n}). Received {k!r}")
+
+    def _soft_value(self, observations: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
+        actions, log_prob = self.actor.action_log_prob(observations)
+        q = th.cat(self.critic_target(observations, actions), dim=1)
+        k = self.target_critics
+        if k is not None and k < q.shape[1]:
+            q = q[:, th.randperm(q.shape[1])[:k].to(q.device)]
+        return th.min(q, dim=1, keepdim=True)[0] - ent_coef * log_prob.reshape(-1, 1)
+
+    def _actor_q(self, q_pi: th.Tensor) -> th.Tensor:
+        return q_pi.mean(dim=1, keepdim=True)
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        """``gradient_steps`` critic updates, then one actor and one entropy-coefficient update."""
+        self.policy.set_training_mode(True)
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers += [self.ent_coef_optimizer]
+        self._update_learning_rate(optimizers)
+        self._logs = defaultdict(list)
+        ent_coef = self._current_ent_coef()
+        batch = None
+        for gradient_step in range(gradient_steps):
+            batch = self._sample(batch_size)
+            self._critic_step(batch, ent_coef)
+            if gradient_step % self.target_update_interval == 0:
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+        if batch is not None:
+            if self.use_sde:
+                self.actor.reset_noise()
+            actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
+            log_prob = log_prob.reshape(-1, 1)
+            ent_coef = self._ent_coef_step(log_prob)
+            self._log("ent_coef", ent_coef.item())
+            self._actor_step(batch, actions_pi, log_prob, ent_coef)
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        for key, values in self._logs.items():
+            self.logger.record(f"train/{key}", np.mean(values))
+
+    def _current_ent_coef(self) -> th.Tensor:
+        if self.ent_coef_optimizer is None or self.log_ent_coef is None:
+            return self.ent_coef_tensor
+        return th.exp(self.log_ent_coef.detach())
