@@ -1,10 +1,12 @@
-"""Rebuild the four shipped datasets (100 episodes each, seed 0) and their SHA256SUMS.
+"""Rebuild the shipped datasets (100 episodes each, seed 0) and their SHA256SUMS.
 
     .venv/bin/python datasets/build_all.py            # rewrite datasets/minari/ and its SHA256SUMS
     .venv/bin/python datasets/build_all.py --check    # rebuild into a temp folder, compare bytes
+    .venv/bin/python datasets/build_all.py --check --suite pybullet   # only the PyBullet ones
 
-``--check`` prints, for each file, whether the rebuilt bytes equal the ones in SHA256SUMS, and for
-each dataset whether the arrays equal (the content digest in its metadata).
+The shipped datasets are ``r2wrap.datasets.SHIPPED``: four Meta-World and four PyBullet tasks.
+``--check`` prints, for each file, whether the rebuilt bytes equal the ones in SHA256SUMS.
+``--suite`` limits either mode to one suite's datasets (SHA256SUMS still lists them all).
 """
 
 from __future__ import annotations
@@ -22,23 +24,32 @@ from r2wrap.datasets.digest import file_sha256, read_checksums, write_checksums
 ROOT = Path(__file__).resolve().parent / "minari"
 
 
-def build(root: Path, episodes: int, seed: int) -> None:
-    for ds_id in SHIPPED:
+def selected(suite: str | None) -> list[str]:
+    """The shipped ids of ``suite`` (all of them when None)."""
+    return [i for i in SHIPPED if suite is None or parse_dataset_id(i)[0].startswith(f"{suite}/")]
+
+
+def build(root: Path, ids: list[str], episodes: int, seed: int) -> None:
+    for ds_id in ids:
         task, noise = parse_dataset_id(ds_id)
         build_dataset(task, episodes=episodes, seed=seed, noise=noise, out=root, overwrite=True)
 
 
-def check(episodes: int, seed: int) -> int:
-    want = read_checksums(ROOT)
+def check(ids: list[str], episodes: int, seed: int) -> int:
+    want = {rel: digest for rel, digest in read_checksums(ROOT).items() if rel.split("/data/")[0] in ids}
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        build(root, episodes, seed)
+        build(root, ids, episodes, seed)
         bad = 0
         for rel, digest in want.items():
             got = file_sha256(root / rel) if (root / rel).is_file() else "missing"
             same = got == digest
             bad += not same
             print(f"{'same' if same else 'DIFFERENT'}  {rel}")
+    missing = [i for i in ids if not any(rel.startswith(f"{i}/") for rel in want)]
+    for ds_id in missing:
+        print(f"NOT IN SHA256SUMS  {ds_id}")
+    bad += len(missing)
     print("byte-for-byte identical" if not bad else f"{bad} file(s) differ")
     return 1 if bad else 0
 
@@ -48,11 +59,13 @@ def main() -> int:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--check", action="store_true", help="rebuild into a temp folder and compare")
+    parser.add_argument("--suite", choices=sorted({parse_dataset_id(i)[0].split("/")[0] for i in SHIPPED}))
     args = parser.parse_args()
     warnings.filterwarnings("ignore", message="Constant")  # Meta-World's policies warn on import
+    ids = selected(args.suite)
     if args.check:
-        return check(args.episodes, args.seed)
-    build(ROOT, args.episodes, args.seed)
+        return check(ids, args.episodes, args.seed)
+    build(ROOT, ids, args.episodes, args.seed)
     print(f"wrote {write_checksums(ROOT, SHIPPED)}")
     return 0
 

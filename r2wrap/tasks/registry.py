@@ -111,7 +111,7 @@ def episode_limit(task: str) -> int:
 
     Example:
         >>> episode_limit("metaworld/reach-v3"), episode_limit("pybullet/slide-block-v0")
-        (150, 150)
+        (150, 100)
     """
     name = resolve_task(task)
     return suite_of(name).limits[name.split("/", 1)[1]]

@@ -21,7 +21,7 @@ from r2wrap.tasks.pybullet.names import PYBULLET_LIMITS
 from r2wrap.tasks.pybullet.robot import OBS_DIM, Panda, bullet, quiet_stdout
 from r2wrap.tasks.pybullet.scenes import SCENES
 
-__all__ = ["SUBSTEPS", "TIME_STEP", "PyBulletTask"]
+__all__ = ["SOLVER_ITERATIONS", "SUBSTEPS", "TIME_STEP", "PyBulletTask"]
 
 Obs = NDArray[np.float32]
 
@@ -29,6 +29,9 @@ Obs = NDArray[np.float32]
 TIME_STEP = 1.0 / 240.0
 #: Physics steps per env step: the policy acts at 24 Hz.
 SUBSTEPS = 10
+#: Constraint-solver iterations per physics step (PyBullet's default is 50): 20 cuts a step's cost by
+#: a third (benchmarks/pybullet_speed.py) and the experts still succeed (benchmarks/pybullet_experts.py).
+SOLVER_ITERATIONS = 20
 
 
 class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
@@ -83,7 +86,7 @@ class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
         c = self.client
         c.setTimeStep(TIME_STEP)
         c.setGravity(0.0, 0.0, -9.81)
-        c.setPhysicsEngineParameter(deterministicOverlappingPairs=1)
+        c.setPhysicsEngineParameter(deterministicOverlappingPairs=1, numSolverIterations=SOLVER_ITERATIONS)
         floor_col = c.createCollisionShape(c.GEOM_BOX, halfExtents=[1.0, 1.0, 0.01])
         floor_vis = c.createVisualShape(c.GEOM_BOX, halfExtents=[1.0, 1.0, 0.01], rgbaColor=[0.85, 0.8, 0.7, 1.0])
         c.createMultiBody(0, floor_col, floor_vis, basePosition=[0.3, 0.0, -0.01])

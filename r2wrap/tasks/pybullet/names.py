@@ -6,13 +6,14 @@ from r2wrap.tasks.names import Suite
 
 __all__ = ["PYBULLET", "PYBULLET_LIMITS"]
 
-#: Steps before the time limit truncates an episode (the scripted experts' longest episodes are
-#: measured by benchmarks/pybullet_experts.py; each limit leaves them room).
+#: Steps before the time limit truncates an episode: 100, as the paper's RLBench episodes. The
+#: scripted experts' longest successes over 100 seeds are 21, 23, 28 and 74 steps
+#: (benchmarks/pybullet_experts.py).
 PYBULLET_LIMITS: dict[str, int] = {
     "reach-target-v0": 100,
     "push-button-v0": 100,
     "flip-switch-v0": 100,
-    "slide-block-v0": 150,
+    "slide-block-v0": 100,
 }
 
 #: The PyBullet suite: the paper's four RLBench tasks on a Franka Panda, ``pybullet/<task>``.

@@ -38,7 +38,7 @@ class Scene:
     """
 
     obs_dim: ClassVar[int] = 3
-    camera: ClassVar[tuple[tuple[float, float, float], float, float, float]] = ((0.45, 0.0, 0.15), 1.15, 50.0, -30.0)
+    camera: ClassVar[tuple[tuple[float, float, float], float, float, float]] = ((0.42, 0.0, 0.2), 1.05, 35.0, -30.0)
 
     def __init__(self) -> None:
         self.bodies: list[int] = []
