@@ -9,6 +9,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
@@ -112,6 +113,42 @@ def test_metaworld_r2_with_the_shipped_demos(tmp_path: Path, capsys: pytest.Capt
     assert rows[0]["zeta"] == "0.0"
 
 
+def test_recipe_settings_are_recorded_and_the_demos_survive_a_resume(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--set demo_fraction/critic_layer_norm/n_critics/gradient_steps/learning_rate reach config.yaml;
+    a resumed r2 run gets its demo store back from the checkpoint."""
+    pytest.importorskip("metaworld")
+    import pickle
+
+    import yaml
+
+    run = tmp_path / "mw"
+    recipe = ["demo_fraction=0.25", "critic_layer_norm=true", "n_critics=3", "gradient_steps=2", "learning_rate=5e-3"]
+    argv = ["metaworld/reach-v3", "--method", "r2", "--demos", "r2wrap/metaworld-reach-v3/expert-v0",
+            "--steps", "120", "--eval-every", "120", "--eval-episodes", "1", "--checkpoint-every", "60",
+            "--run-dir", str(run), "--set", "learning_starts=50", "--set", "net_arch=[8]",
+            "--set", "buffer_size=100", "--no-progress"]  # fmt: skip
+    for text in recipe:
+        argv += ["--set", text]
+    assert _train(argv, capsys)[0] == 0
+    resolved = yaml.safe_load((run / "config.yaml").read_text())["resolved_hyper"]
+    assert (resolved["demo_fraction"], resolved["critic_layer_norm"], resolved["n_critics"]) == (0.25, True, 3)
+    assert (resolved["gradient_steps"], resolved["learning_rate"]) == (2, 5e-3)
+    with open(run / "checkpoints" / "step-000000120" / "replay_buffer.pkl", "rb") as f:
+        buf = pickle.load(f)
+    from r2wrap.datasets import load
+
+    total = load("r2wrap/metaworld-reach-v3/expert-v0").total_steps
+    assert buf.demo_fraction == 0.25 and buf.demo_size() == total > 100  # every demo kept apart
+    assert buf.full and buf.size() == 100  # the online ring (100 rows) wrapped; the demos did not age out
+    code, out, _ = _train(["--resume", str(run), "--steps", "180", "--no-progress"], capsys)
+    assert code == 0 and "resumed" in out
+    with open(run / "checkpoints" / "step-000000180" / "replay_buffer.pkl", "rb") as f:
+        again = pickle.load(f)
+    np.testing.assert_array_equal(again.demo_buffer.observations, buf.demo_buffer.observations)
+
+
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
@@ -122,6 +159,11 @@ def test_metaworld_r2_with_the_shipped_demos(tmp_path: Path, capsys: pytest.Capt
         (["metaworld/reach-v3", "--eval-episodes", "0"], "`eval_episodes` should be an integer >= 1. Received 0"),
         (["metaworld/reach-v3", "--set", "lerning_rate=1"], "does not know: ['lerning_rate']. Valid keys:"),
         (["metaworld/reach-v3", "--set", "stpes"], "`--set` should be KEY=VALUE"),
+        (
+            ["metaworld/reach-v3", "--set", "demo_fraction=2"],
+            "`demo_fraction` should be a number in [0, 1]. Received 2",
+        ),
+        (["metaworld/reach-v3", "--method", "sac", "--set", "n_critics=0"], "`n_critics` should be an integer >= 1"),
         ([], "name a TASK"),
     ],
 )
