@@ -25,6 +25,7 @@ __all__ = ["FACTORIES", "Expert", "for_task"]
 FACTORIES: dict[str, str] = {
     "metaworld": "r2wrap.experts:Expert",
     "pybullet": "r2wrap.tasks.pybullet.experts:WaypointExpert",
+    "robotics": "r2wrap.tasks.robotics_experts:FetchExpert",
 }
 
 

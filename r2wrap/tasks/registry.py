@@ -14,6 +14,7 @@ import gymnasium as gym
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.names import METAWORLD, Suite
 from r2wrap.tasks.pybullet.names import PYBULLET
+from r2wrap.tasks.robotics import ROBOTICS
 from r2wrap.wrapper import RewardRelabelWrapper
 
 __all__ = [
@@ -31,7 +32,7 @@ __all__ = [
 
 #: Every suite by prefix, in listing order. A new suite is one entry here (and one in
 #: ``r2wrap.experts``); the ``robotics/`` suite (Gymnasium-Robotics Fetch) goes after ``pybullet``.
-SUITES: dict[str, Suite] = {suite.prefix: suite for suite in (METAWORLD, PYBULLET)}
+SUITES: dict[str, Suite] = {suite.prefix: suite for suite in (METAWORLD, PYBULLET, ROBOTICS)}
 
 #: The names r2wrap accepts, ``"<suite>/<task>"`` (a bare Meta-World name works too).
 TASKS: tuple[str, ...] = tuple(task for suite in SUITES.values() for task in suite.tasks)
