@@ -24,7 +24,7 @@ from r2wrap._deps import require
 from r2wrap.datasets.digest import content_digest
 from r2wrap.datasets.ids import dataset_id
 from r2wrap.errors import InvalidParameterError
-from r2wrap.experts import Expert
+from r2wrap.experts import Expert, for_task
 from r2wrap.tasks import episode_limit, make_env, resolve_task
 
 __all__ = ["CODE_PERMALINK", "INFO_KEYS", "RecordedEpisode", "build_dataset", "record_episode"]
@@ -41,15 +41,26 @@ CODE_PERMALINK = "r2wrap=={version}:r2wrap/datasets/build.py"
 #: episode's stored seed and actions gives them back.
 INFO_KEYS: tuple[str, ...] = ("success", "env_reward")
 
-_REQUIREMENTS = ("r2wrap", "metaworld", "mujoco", "gymnasium", "minari", "numpy", "h5py")
+#: The packages whose versions the metadata records, by suite.
+_REQUIREMENTS: dict[str, tuple[str, ...]] = {
+    "metaworld": ("r2wrap", "metaworld", "mujoco", "gymnasium", "minari", "numpy", "h5py"),
+    "robotics": ("r2wrap", "gymnasium-robotics", "mujoco", "gymnasium", "minari", "numpy", "h5py"),
+}
+
+
+Observations = NDArray[np.floating] | dict[str, NDArray[np.floating]]
 
 
 @dataclass(frozen=True)
 class RecordedEpisode:
-    """One episode as arrays (T steps): observations (T+1, 39), actions (T, 4), infos rows T+1."""
+    """One episode as arrays (T steps): observations (T+1, ...), actions (T, 4), infos rows T+1.
+
+    Array observations are float32 (Meta-World's own dtype); Dict observations (Fetch) are a dict of
+    (T+1, ...) arrays, one per key, in the env's dtype (float64).
+    """
 
     seed: int
-    observations: NDArray[np.float32]
+    observations: Observations
     actions: NDArray[np.float32]
     rewards: NDArray[np.float64]
     terminations: NDArray[np.bool_]
@@ -90,13 +101,19 @@ def record_episode(env: Any, expert: Any, seed: int) -> RecordedEpisode:
     infos = {key: np.array([row[key] for row in rows]) for key in INFO_KEYS}
     return RecordedEpisode(
         seed=int(seed),
-        observations=np.asarray(observations, dtype=np.float32),
+        observations=_stack_observations(observations, env.observation_space),
         actions=np.asarray(actions, dtype=np.float32),
         rewards=np.asarray(rewards, dtype=np.float64),
         terminations=np.asarray(terms, dtype=bool),
         truncations=np.asarray(truncs, dtype=bool),
         infos=infos,
     )
+
+
+def _stack_observations(observations: list[Any], space: Any) -> Observations:
+    if isinstance(observations[0], dict):  # Dict observations: one array per key, the space's dtype
+        return {key: np.asarray([obs[key] for obs in observations], dtype=space[key].dtype) for key in observations[0]}
+    return np.asarray(observations, dtype=np.float32)
 
 
 def _episode_seeds(seed: int, attempt: int) -> tuple[int, int]:
@@ -119,9 +136,9 @@ def _minari_root(root: Path) -> Iterator[None]:
             os.environ["MINARI_DATASETS_PATH"] = old
 
 
-def _requirements() -> list[str]:
+def _requirements(suite: str) -> list[str]:
     out = []
-    for name in _REQUIREMENTS:
+    for name in _REQUIREMENTS[suite]:
         with contextlib.suppress(importlib_metadata.PackageNotFoundError):
             out.append(f"{name}=={importlib_metadata.version(name)}")
     return out
@@ -199,14 +216,17 @@ def build_dataset(
         raise InvalidParameterError(f"{target} already exists; pass overwrite=True (--force) to rebuild it")
     limit = max_attempts if max_attempts is not None else 10 * episodes
     env = make_env(name)
-    expert = Expert(name, noise=noise)
+    expert: Any = for_task(name, noise=noise)
     kept: list[RecordedEpisode] = []
     attempts = successes = 0
     bar = tqdm.tqdm(total=episodes, desc=f"{ds_id}", unit="ep", disable=not progress)
     while len(kept) < episodes and attempts < limit:
         env_seed, noise_seed = _episode_seeds(seed, attempts)
         expert.rng = np.random.default_rng(noise_seed)
-        episode = record_episode(env, expert, env_seed)
+        with warnings.catch_warnings():
+            # The recorded rewards are the sparse ones; the wrapper's bonus report is not stored.
+            warnings.filterwarnings("ignore", message=r".*no `gamma` given")
+            episode = record_episode(env, expert, env_seed)
         attempts += 1
         successes += episode.success
         if episode.success or keep_failed:
@@ -253,15 +273,7 @@ def _write(minari: Any, ds_id: str, root: Path, env: Any, kept: list[RecordedEpi
     ]
     task = env.unwrapped.task
     success_rate = facts["successes"] / facts["attempts"]
-    noise_txt = f" with Gaussian action noise (std {facts['noise']})" if facts["noise"] else ""
-    description = (
-        f"Meta-World 3.1.1 {task.removeprefix('metaworld/')} in R² form (sparse reward "
-        f"{env.success_reward:g} on success, the episode ends on success, {env.spec.max_episode_steps}-step limit, "
-        f"goal resampled every episode), recorded from Meta-World's scripted policy{noise_txt}, actions "
-        f"clipped to [-1, 1]. {len(kept)} episodes from seed {facts['seed']}; "
-        f"{'all attempts kept' if facts['keep_failed'] else 'only successful episodes kept'}; the expert "
-        f"succeeded in {facts['successes']} of {facts['attempts']} attempts. Built by r2wrap.datasets.build_dataset."
-    )
+    description, algorithm = _provenance(task, env, len(kept), facts)
     with _minari_root(root), warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*author_email.*")
         dataset = minari.create_dataset_from_buffers(
@@ -269,11 +281,11 @@ def _write(minari: Any, ds_id: str, root: Path, env: Any, kept: list[RecordedEpi
             buffer=buffers,
             env=env,
             eval_env=env.spec,
-            algorithm_name=f"metaworld.policies.{type(env_expert_policy(task)).__name__}",
+            algorithm_name=algorithm,
             author="r2wrap",
             code_permalink=CODE_PERMALINK.format(version=__version__),
             description=description,
-            requirements=_requirements(),
+            requirements=_requirements(task.split("/", 1)[0]),
         )
         dataset.storage.update_metadata(
             {
@@ -291,6 +303,39 @@ def _write(minari: Any, ds_id: str, root: Path, env: Any, kept: list[RecordedEpi
             }
         )
     return dataset
+
+
+def _provenance(task: str, env: Any, n: int, facts: dict[str, Any]) -> tuple[str, str]:
+    """The dataset's description and ``algorithm_name``, by suite."""
+    noise_txt = f" with Gaussian action noise (std {facts['noise']})" if facts["noise"] else ""
+    kept_txt = (
+        f"{n} episodes from seed {facts['seed']}; "
+        f"{'all attempts kept' if facts['keep_failed'] else 'only successful episodes kept'}; the expert "
+        f"succeeded in {facts['successes']} of {facts['attempts']} attempts. Built by r2wrap.datasets.build_dataset."
+    )
+    limit = env.spec.max_episode_steps
+    if task.startswith("metaworld/"):
+        description = (
+            f"Meta-World 3.1.1 {task.removeprefix('metaworld/')} in R² form (sparse reward "
+            f"{env.success_reward:g} on success, the episode ends on success, {limit}-step limit, "
+            f"goal resampled every episode), recorded from Meta-World's scripted policy{noise_txt}, actions "
+            f"clipped to [-1, 1]. {kept_txt}"
+        )
+        return description, f"metaworld.policies.{type(env_expert_policy(task)).__name__}"
+    expert = for_task(task)
+    plan = getattr(expert, "plan", expert)
+    algorithm = f"{plan.__module__}.{getattr(plan, '__qualname__', type(plan).__name__)}"
+    try:
+        version = importlib_metadata.version("gymnasium-robotics")
+    except importlib_metadata.PackageNotFoundError:
+        version = "?"
+    description = (
+        f"Gymnasium-Robotics {version} {task.removeprefix('robotics/')} in R² form (sparse reward "
+        f"{env.success_reward:g} on success, the episode ends on success, {limit}-step limit, new goal and "
+        f"object position every episode, Dict observations observation/achieved_goal/desired_goal), recorded "
+        f"from r2wrap's scripted expert {algorithm}{noise_txt}, actions clipped to [-1, 1]. {kept_txt}"
+    )
+    return description, algorithm
 
 
 def env_expert_policy(task: str) -> Any:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -13,7 +13,7 @@ from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, steps_to_end, validate_mode
 from r2wrap.transitions import Transitions
 
-__all__ = ["episode_success", "to_transitions"]
+__all__ = ["as_records", "episode_success", "to_transitions"]
 
 DEFAULT_SUCCESS_REWARD = 100.0
 
@@ -48,11 +48,40 @@ def _episodes(source: Any, verify: bool) -> tuple[list[Any], float | None]:
     )
 
 
+def as_records(observations: Any) -> NDArray[Any]:
+    """Dict observations (key -> (T, ...) arrays) as one structured array of T rows, a field per key.
+
+    Note:
+        This keeps :class:`~r2wrap.transitions.Transitions` one row per transition with Dict
+        observations: ``t.observations["observation"]`` is the (N, ...) array of that key, and rows
+        index, slice and concatenate as a plain array's do. Fields are in sorted key order. An array
+        is returned as it is.
+
+    Example:
+        >>> rec = as_records({"observation": np.zeros((2, 3)), "desired_goal": np.ones((2, 1))})
+        >>> rec.shape, rec.dtype.names, rec["observation"].shape, rec[1]["desired_goal"]
+        ((2,), ('desired_goal', 'observation'), (2, 3), array([1.]))
+    """
+    if not isinstance(observations, Mapping):
+        return np.asarray(observations)
+    arrays = {key: np.asarray(observations[key]) for key in sorted(observations)}
+    lengths = {len(a) for a in arrays.values()}
+    if len(lengths) != 1:
+        raise InvalidParameterError(
+            f"Dict observations should have one length for every key. Received "
+            f"{ {k: a.shape for k, a in arrays.items()} }"
+        )
+    out = np.empty(lengths.pop(), dtype=[(key, a.dtype, a.shape[1:]) for key, a in arrays.items()])
+    for key, a in arrays.items():
+        out[key] = a
+    return out
+
+
 def _stack(episodes: list[Any]) -> dict[str, NDArray[Any]]:
     # One concatenate per field; a per-episode loop only gathers the arrays.
     parts: dict[str, list[NDArray[Any]]] = {k: [] for k in ("obs", "next", "act", "rew", "term", "trunc")}
     for i, ep in enumerate(episodes):
-        obs = np.asarray(ep.observations)
+        obs = as_records(ep.observations)
         n = len(np.asarray(ep.rewards))
         if n == 0 or len(obs) != n + 1:
             raise InvalidParameterError(
@@ -85,8 +114,10 @@ def to_transitions(
         ``bonus=None`` takes the largest b eq. (1) allows for R, L and ``gamma``
         (:func:`r2wrap.max_bonus`); ``bonus=0`` keeps the raw rewards (SAC-Demo). R is
         ``success_reward``, else the dataset's metadata ``success_reward``, else 100. Every
-        transition gets ``is_demo=True``. A whole ``MinariDataset`` is checked against its
-        metadata's ``content_sha256`` (as :func:`r2wrap.datasets.load` does) unless ``verify=False``.
+        transition gets ``is_demo=True``. Dict observations (Fetch) come as a structured array with a
+        field per key (:func:`as_records`): ``t.observations["desired_goal"]``. A whole
+        ``MinariDataset`` is checked against its metadata's ``content_sha256`` (as
+        :func:`r2wrap.datasets.load` does) unless ``verify=False``.
 
     Example:
         >>> from r2wrap.datasets import load

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +25,10 @@ def file_sha256(path: Path) -> str:
 
 
 def _update(h: Any, name: str, value: Any) -> None:
+    if isinstance(value, Mapping):  # Dict observations: each key's array, keys in sorted order
+        for key in sorted(value):
+            _update(h, f"{name}/{key}", value[key])
+        return
     arr = np.ascontiguousarray(np.asarray(value))
     h.update(f"{name}:{arr.dtype.str}:{arr.shape};".encode())
     h.update(arr.tobytes())
@@ -35,7 +39,15 @@ def content_digest(episodes: Iterable[Any]) -> str:
 
     Two datasets with the same digest hold the same observations, actions, rewards, terminations,
     truncations and infos, in the same order, even if their files differ byte-wise (h5py version,
-    chunking, timestamps).
+    chunking, timestamps). Dict observations are digested key by key (``observations/<key>``, keys
+    sorted); an array observation gives the digest it always gave.
+
+    Example:
+        >>> from types import SimpleNamespace
+        >>> ep = SimpleNamespace(observations=np.zeros((2, 3)), actions=np.zeros((1, 1)), rewards=np.zeros(1),
+        ...     terminations=np.ones(1, bool), truncations=np.zeros(1, bool), infos={})
+        >>> content_digest([ep])[:12]
+        'be44fc02accb'
     """
     h = hashlib.sha256()
     for ep in episodes:

@@ -1,4 +1,4 @@
-"""Dataset ids: ``r2wrap/metaworld-<task>/expert[-noise<σ>]-v0``."""
+"""Dataset ids: ``r2wrap/<suite>-<task>/expert[-noise<σ>]-v0`` (``r2wrap/metaworld-reach-v3/expert-v0``)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 import re
 
 from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks.names import metaworld_name
+from r2wrap.tasks.registry import resolve_task
 
 __all__ = ["SHIPPED", "dataset_id", "parse_dataset_id"]
 
@@ -18,7 +18,9 @@ SHIPPED: tuple[str, ...] = (
     "r2wrap/metaworld-sweep-into-v3/expert-v0",
 )
 
-_ID_RE = re.compile(r"r2wrap/metaworld-(?P<task>[a-z0-9-]+-v3)/expert(?:-noise(?P<noise>[0-9p]+))?-v(?P<version>\d+)")
+_ID_RE = re.compile(
+    r"r2wrap/(?P<suite>[a-z]+)-(?P<task>[A-Za-z0-9-]+-v\d+)/expert(?:-noise(?P<noise>[0-9p]+))?-v(?P<version>\d+)"
+)
 
 
 def _noise_tag(noise: float) -> str:
@@ -29,20 +31,26 @@ def _noise_tag(noise: float) -> str:
 def dataset_id(task: str, noise: float = 0.0, version: int = 0) -> str:
     """The Minari id of the expert dataset of ``task`` with action noise ``noise``.
 
+    Note:
+        The id is ``r2wrap/<suite>-<task>/expert[-noise<σ>]-v<version>``: the task's suite prefix and
+        name joined by a dash, since Minari's dataset name is the part after the last slash.
+
     Example:
         >>> dataset_id("metaworld/reach-v3")
         'r2wrap/metaworld-reach-v3/expert-v0'
         >>> dataset_id("reach-v3", noise=0.1)
         'r2wrap/metaworld-reach-v3/expert-noise0p1-v0'
+        >>> dataset_id("robotics/FetchPush-v4")
+        'r2wrap/robotics-FetchPush-v4/expert-v0'
 
     Raises:
         InvalidParameterError: an unknown task or a negative noise.
     """
-    name = metaworld_name(task)
+    suite, name = resolve_task(task).split("/", 1)
     if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
         raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
     tag = f"-noise{_noise_tag(float(noise))}" if noise > 0 else ""
-    return f"r2wrap/metaworld-{name}/expert{tag}-v{int(version)}"
+    return f"r2wrap/{suite}-{name}/expert{tag}-v{int(version)}"
 
 
 def parse_dataset_id(dataset_id: str) -> tuple[str, float]:
@@ -51,6 +59,8 @@ def parse_dataset_id(dataset_id: str) -> tuple[str, float]:
     Example:
         >>> parse_dataset_id("r2wrap/metaworld-reach-v3/expert-noise0p1-v0")
         ('metaworld/reach-v3', 0.1)
+        >>> parse_dataset_id("r2wrap/robotics-FetchPush-v4/expert-v0")
+        ('robotics/FetchPush-v4', 0.0)
 
     Raises:
         InvalidParameterError: not an r2wrap dataset id.
@@ -58,9 +68,9 @@ def parse_dataset_id(dataset_id: str) -> tuple[str, float]:
     match = _ID_RE.fullmatch(str(dataset_id))
     if match is None:
         raise InvalidParameterError(
-            f"{dataset_id!r} is not an r2wrap dataset id (r2wrap/metaworld-<task>/expert[-noise<σ>]-v0); "
+            f"{dataset_id!r} is not an r2wrap dataset id (r2wrap/<suite>-<task>/expert[-noise<σ>]-v0); "
             f"shipped: {', '.join(SHIPPED)}"
         )
-    task = f"metaworld/{metaworld_name(match['task'])}"
+    task = resolve_task(f"{match['suite']}/{match['task']}")
     noise = float(match["noise"].replace("p", ".")) if match["noise"] else 0.0
     return task, noise

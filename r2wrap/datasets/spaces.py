@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from r2wrap.errors import SpaceMismatchError
@@ -10,11 +11,18 @@ __all__ = ["check_spaces"]
 
 
 def _shape(space: Any) -> Any:
+    # A Dict space has no shape of its own: compare its keys and each key's shape.
+    spaces = getattr(space, "spaces", None)
+    if isinstance(spaces, Mapping):
+        return {key: _shape(sub) for key, sub in sorted(spaces.items())}
     return getattr(space, "shape", None)
 
 
 def check_spaces(dataset: Any, env: Any) -> None:
     """Raise unless ``dataset`` (a ``MinariDataset``) has the observation and action shapes of ``env``.
+
+    Note:
+        A ``Dict`` observation space matches when it has the same keys, each with the same shape.
 
     Example:
         >>> import gymnasium as gym
