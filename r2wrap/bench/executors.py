@@ -90,13 +90,16 @@ class LocalExecutor:
             self._pool = self._new_pool()
         return out
 
+    def _terminate(self) -> None:
+        # ProcessPoolExecutor has no public way to end its workers (Python 3.14 adds terminate_workers)
+        for proc in list((getattr(self._pool, "_processes", None) or {}).values()):
+            if proc.is_alive():
+                proc.terminate()
+
     def stop(self) -> None:
         for future in self._jobs:
             future.cancel()
-        # ProcessPoolExecutor has no public way to end running jobs (3.14 adds terminate_workers)
-        for proc in list(getattr(self._pool, "_processes", {}).values()):
-            if proc.is_alive():
-                proc.terminate()
+        self._terminate()
         self._jobs.clear()
         self._pool.shutdown(wait=True, cancel_futures=True)
 

@@ -202,7 +202,9 @@ def _named_mapping(key: str, value: Any) -> dict[str, dict[str, Any]]:
         value = [value]
     if isinstance(value, Sequence) and not isinstance(value, str):
         if not value or not all(isinstance(v, str) and v for v in value) or len(set(value)) != len(value):
-            raise InvalidParameterError(f"grid: `{key}` should list distinct names. Received {value!r}")
+            raise InvalidParameterError(
+                f"grid: `{key}` should be a non-empty list of distinct names. Received {value!r}"
+            )
         return {v: {} for v in value}
     if isinstance(value, Mapping) and value:
         out = {}

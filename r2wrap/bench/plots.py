@@ -23,9 +23,9 @@ def _plt() -> Any:
     return plt
 
 
-def _save(fig: Any, path: Path) -> None:
+def _save(fig: Any, path: Path, **kwargs: Any) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}.png")
-    fig.savefig(tmp)
+    fig.savefig(tmp, **kwargs)
     _plt().close(fig)
     os.replace(tmp, path)
 
@@ -82,11 +82,9 @@ def plot_aggregates(stats: Mapping[str, Mapping[str, float]], path: Path, *, tas
         metric_names=["IQM", "Optimality gap"],
         algorithms=groups,
         xlabel=f"final success rate ({tasks} tasks)",
-        xlabel_y_coordinate=-0.3,
+        xlabel_y_coordinate=-0.5,
     )
-    fig.set_dpi(110)
-    fig.tight_layout()
-    _save(fig, path)
+    _save(fig, path, dpi=110, bbox_inches="tight")
 
 
 def plot_profiles(
@@ -178,7 +176,7 @@ def plot_figure2(
             )
             ax.set_xticks(np.arange(len(pts)), [f"{p[0]:g}" for p in pts])
         ax.set_xlabel(label)
-        ax.set_ylabel("environment steps to reach (mean ± std over seeds)")
+        ax.set_ylabel("env steps to reach it (mean ± std, seeds)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(
