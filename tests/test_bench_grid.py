@@ -143,3 +143,28 @@ def test_load_grid_reports_a_missing_or_broken_file(tmp_path: Path) -> None:
     bad.write_text("tasks: [a\n")
     with pytest.raises(InvalidParameterError, match="is not valid YAML"):
         load_grid(bad)
+
+
+def test_cli_prints_one_line_naming_the_bad_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from r2wrap.cli.main import main
+
+    bad = tmp_path / "grid.yaml"
+    bad.write_text(f"tasks: ['{TAGGED}']\nmethods: [r2]\nsweep: {{horizon: [1, 2]}}\nset: {{seed: 1}}\n")
+    assert main(["bench", "run", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "r2wrap bench: error: grid: `set` cannot set `seed`: list it under `seeds`"
+    assert not (tmp_path / "out").exists()  # refused before anything was written
+
+
+def test_cli_list_shows_each_run_and_its_state(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from r2wrap.cli.main import main
+
+    path = tmp_path / "grid.yaml"
+    path.write_text(f"tasks: ['{TAGGED}']\nmethods: [r2]\nseeds: [0, 1]\n")
+    assert main(["bench", "run", str(path), "--list", "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out == [
+        "new        r2wrap.testing.envs-TaggedEnv/r2-seed0  (20000 steps)",
+        "new        r2wrap.testing.envs-TaggedEnv/r2-seed1  (20000 steps)",
+        f"2 runs under {tmp_path / 'out'}",
+    ]

@@ -91,7 +91,7 @@ def test_report_table_results_and_rliable_aggregates_by_hand(tmp_path: Path) -> 
     from r2wrap.bench.report import write_report
 
     root = _grid_folder(tmp_path / "grid", CURVES)
-    rep = write_report(root, reps=200, echo=lambda _m: None)
+    rep = write_report(root, reps=100, echo=lambda _m: None)
     table = (root / "table1.md").read_text()
     # final: mean ± population std over the 2 seeds; iterations: the same of the hand values above
     assert "| method | t1 | t2 |" in table
@@ -115,8 +115,12 @@ def test_report_table_results_and_rliable_aggregates_by_hand(tmp_path: Path) -> 
     assert (root / "curves-t1.png").read_bytes()[:4] == b"\x89PNG"
     assert "| b | 2 | 0.350 [" in (root / "aggregate.md").read_text()
 
-    rep = write_report(root, baseline="b", reps=200, echo=lambda _m: None)
-    assert rep.improvement["a"][0] == pytest.approx(1.0)
+    from r2wrap.bench.aggregate import improvement_probabilities
+    from r2wrap.bench.results import collect_runs, final_scores
+
+    scores, tasks, _ = final_scores(collect_runs(root)[0])
+    assert tasks == ["t1", "t2"] and scores["a"].tolist() == [[1, 0.8], [1, 0.6]]
+    assert improvement_probabilities(scores, "b", reps=50)["a"][0] == pytest.approx(1.0)
     with pytest.raises(InvalidParameterError, match=r"`--baseline` should be one of \['a', 'b'\]. Received 'c'"):
         write_report(root, baseline="c", reps=50, echo=lambda _m: None)
 
@@ -148,3 +152,15 @@ def test_figure2_points_by_hand(tmp_path: Path) -> None:
     assert got[("bonus_scale", 1, 0.9)] == (2000, 2)
     assert (root / "figure2.png").read_bytes()[:4] == b"\x89PNG"
     assert (root / "figure2.csv").read_text().startswith("panel,value,threshold,mean,std,reached,seeds\n")
+
+
+def test_report_reads_any_folder_of_run_folders(tmp_path: Path) -> None:
+    """Without bench.json (an `r2wrap compare` folder): runs found by their config.yaml."""
+    from r2wrap.bench.report import write_report
+
+    for method, seed in (("sac", 0), ("r2", 0)):
+        folder = tmp_path / f"{method}-seed{seed}"
+        _write_run(folder, CURVES[("a", "t1", 0)] if method == "r2" else [0] * 5)
+        (folder / "config.yaml").write_text(f"options:\n  task: t1\n  method: {method}\n  seed: {seed}\n")
+    rep = write_report(tmp_path, reps=50, echo=lambda _m: None)
+    assert "| sac | 0.00 ± 0.00 / 0 ± 0 (1) |" in rep.table and "| r2 | 1.00 ± 0.00 / 3000 ± 0 (1) |" in rep.table

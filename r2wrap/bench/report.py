@@ -56,6 +56,11 @@ def write_report(
         raise InvalidParameterError(f"`DIR` {str(root)!r} holds no run folder with a curve.csv")
     n = agg.REPS if reps is None else int(reps)
     rep = Report()
+    scores, tasks, seeds_of = final_scores(records)
+    groups = list(scores)
+    base_group = baseline if baseline is not None else (groups[0] if groups else "")
+    if groups and base_group not in scores:  # checked before any figure is drawn
+        raise InvalidParameterError(f"`--baseline` should be one of {groups}. Received {baseline!r}")
 
     path = base / "results.csv"
     atomic_write_text(path, results_table(records, swept))
@@ -79,13 +84,8 @@ def write_report(
 
     rep.files += plots.plot_curves(records, base, reps=n)
 
-    scores, tasks, seeds_of = final_scores(records)
     if scores:
         rep.aggregates = agg.aggregates(scores, reps=n)
-        groups = list(scores)
-        base_group = baseline if baseline is not None else groups[0]
-        if base_group not in scores:
-            raise InvalidParameterError(f"`--baseline` should be one of {groups}. Received {baseline!r}")
         rep.improvement = agg.improvement_probabilities(scores, base_group, reps=n)
         path = base / "aggregate.md"
         atomic_write_text(path, _aggregate_md(rep, tasks, seeds_of, base_group))
