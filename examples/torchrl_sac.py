@@ -46,6 +46,8 @@ class Args:
     """the discount (the bound of the bonus depends on it)"""
     demo_fraction: float = 0.5
     """share of demonstration rows in each batch (symmetric sampling, as RLPD)"""
+    bc_weight: float = 2.0
+    """λ of a behaviour-cloning term Σ_demo rows ‖π(s) − a‖² in the actor loss (0: plain SAC-R²)"""
     batch_size: int = 64
     """rows per gradient step"""
     lr: float = 1e-3
@@ -86,6 +88,14 @@ def build_actor_critic(env, hidden: int) -> tuple[ProbabilisticActor, ValueOpera
     return actor, critic
 
 
+def bc_loss(actor: ProbabilisticActor, batch) -> torch.Tensor:
+    """Σ over the batch's demonstration rows of ‖π(s) − a_demo‖², π(s) the deterministic (squashed mean) action."""
+    demo = batch[batch["r2", "is_demo"].reshape(-1)]
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        pi = actor(demo.select("observation").clone())["action"]
+    return ((pi - demo["action"]) ** 2).sum()
+
+
 def evaluate(actor: ProbabilisticActor, env, episodes: int, max_steps: int) -> float:
     wins = 0
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
@@ -121,9 +131,13 @@ if __name__ == "__main__":
         frames += batch.numel()
         if frames >= min(args.learning_starts, args.steps // 2):
             for _ in range(batch.numel()):
-                out = loss(rb.sample())
+                sample = rb.sample()
+                out = loss(sample)
+                total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
+                if args.bc_weight:
+                    total = total + args.bc_weight * bc_loss(actor, sample)
                 opt.zero_grad()
-                (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+                total.backward()
                 opt.step()
                 target.step()
         if frames % 1000 < batch.numel():

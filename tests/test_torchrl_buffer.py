@@ -158,6 +158,15 @@ def test_truncated_episode_is_never_a_success_even_with_its_flag_set() -> None:
     assert rb.schedule.state_dict()["recent"] == [False, False]  # counted in ζ as failures
 
 
+def test_termination_wins_over_truncation_on_one_step() -> None:
+    # terminated and truncated on the same step with the flag set: a success (r2wrap.episodes.episode_end)
+    td = batch(make_streams([[(3, "success")]]), 0, 3)[0]
+    td.set(("next", "truncated"), td["next", "terminated"].clone())
+    rb = fixed()
+    rb.extend(td)
+    assert rb.labelled_rewards().tolist() == [10, 10, 100]
+
+
 def test_failed_episode_keeps_its_rewards() -> None:
     streams = make_streams([[(4, "fail")]], noise=3)
     rb = fixed()

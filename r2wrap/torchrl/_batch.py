@@ -44,7 +44,7 @@ class Steps:
     Attributes:
         reward: (N,) the rewards as the env gave them.
         done: (N,) the step ended an episode (termination or truncation).
-        success: (N,) the step ended the episode in success: terminated, not truncated, success flag set.
+        success: (N,) the step ended the episode in success: terminated with the success flag set.
         stream: (N,) the trajectory each step continues: a collector's trajectory id, else the env index.
         by_traj: whether ``stream`` holds trajectory ids (else env indices).
         time: (N,) the step's time index within the batch, to order episodes that end in one batch.
@@ -84,7 +84,7 @@ def _success_key(td: TensorDictBase, success_key: Any | None) -> Any:
 
 
 def _dones(td: TensorDictBase) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(done, truncated) per step; a done without a truncated flag counts as a termination."""
+    """(done, terminated) per step; without a terminated key, a done that is not a truncation terminates."""
     keys = set(td.keys(True, True))
     if not keys & {DONE_KEY, TERMINATED_KEY, TRUNCATED_KEY}:
         raise InvalidParameterError(
@@ -92,9 +92,9 @@ def _dones(td: TensorDictBase) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
         )
     n = int(np.prod(tuple(td.batch_size), dtype=np.int64))
     trunc = _flat(td, TRUNCATED_KEY, bool) if TRUNCATED_KEY in keys else np.zeros(n, bool)
-    term = _flat(td, TERMINATED_KEY, bool) if TERMINATED_KEY in keys else np.zeros(n, bool)
-    done = (_flat(td, DONE_KEY, bool) if DONE_KEY in keys else np.zeros(n, bool)) | term | trunc
-    return done, trunc
+    done = (_flat(td, DONE_KEY, bool) if DONE_KEY in keys else np.zeros(n, bool)) | trunc
+    term = _flat(td, TERMINATED_KEY, bool) if TERMINATED_KEY in keys else done & ~trunc
+    return done | term, term
 
 
 def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
@@ -105,8 +105,9 @@ def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
         batch without trajectory ids as one env's consecutive steps. With ``("collector",
         "traj_ids")`` the ids say which steps belong together, whatever the layout; steps of one
         trajectory must come in time order along the flattened batch (as collectors write them).
-        Success is the flag of the success key on a step that terminates the episode; a truncated
-        step is never a success, whatever the flag says.
+        Success is the flag of the success key on a step that terminates the episode (termination
+        wins when a step is both terminated and truncated, as :func:`r2wrap.episodes.episode_end`
+        says); a step that is only truncated is never a success, whatever the flag says.
 
     Raises:
         InvalidParameterError: a missing reward or done key, shapes that do not match the batch,
@@ -125,7 +126,7 @@ def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
             f"{REWARD_KEY!r} should be finite; flat index {int(bad[0])} holds {reward[bad[0]]} "
             f"({bad.size} non-finite in all); nothing was written"
         )
-    done, trunc = _dones(td)
+    done, term = _dones(td)
     flag = _flat(td, _success_key(td, success_key), bool)
     shape = tuple(td.batch_size)
     n = reward.size
@@ -141,7 +142,7 @@ def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
             "pass [T] or [n_envs, T], or collector output"
         )
     fresh = _flat(td, "step_count", np.int64) == 0 if "step_count" in keys else None
-    return Steps(reward, done, flag & done & ~trunc, stream, by_traj, time, fresh)
+    return Steps(reward, done, flag & term, stream, by_traj, time, fresh)
 
 
 def as_tensor_like(values: NDArray[Any], like: torch.Tensor) -> torch.Tensor:

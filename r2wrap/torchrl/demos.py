@@ -35,9 +35,8 @@ def _steps_to_success(t: Transitions, horizon: int, relabel: bool) -> np.ndarray
         return np.full(steps.shape, -1, dtype=np.int64)
     lengths = t.lengths
     ends = np.cumsum(lengths) - 1
-    term, trunc = np.asarray(t.terminations, bool), np.asarray(t.truncations, bool)
-    # A truncated episode is never a success, whatever its last flag says.
-    success = np.asarray(t.success, dtype=bool)[ends] & term[ends] & ~trunc[ends]
+    # Only a terminated episode can be a success (a time-limit cut never is, whatever its flag says).
+    success = np.asarray(t.success, dtype=bool)[ends] & np.asarray(t.terminations, dtype=bool)[ends]
     mask = bonus_mask(lengths, success, horizon)
     final = (steps == 0) & np.repeat(success, lengths)
     return np.where(mask | final, steps, -1)
