@@ -84,10 +84,12 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
         for o in args.env_options:
             cmd += ["--env-option", o]
     cmd.append("--no-progress")
-    env = dict(os.environ, PYTHONPATH=str(args.source))
+    # `python -m` puts the working directory first on sys.path: run from the source checkout, so that
+    # its r2wrap (and its datasets/) is the one imported, never this tree's work in progress.
+    env = dict(os.environ, PYTHONPATH=str(args.source.resolve()))
     print(time.strftime("%H:%M:%S"), " ".join(cmd[2:]), flush=True)
     t0 = time.time()
-    proc = subprocess.run(cmd, env=env, cwd=ROOT)
+    proc = subprocess.run(cmd, env=env, cwd=args.source)
     if proc.returncode != 0 or not finished(run_dir, steps):
         print(f"FAILED ({proc.returncode}) {task} {method} seed {seed}", flush=True)
         return False
