@@ -27,17 +27,16 @@ Vec = NDArray[np.float64]
 #: Fetch's action moves the gripper by 5 cm a step at most.
 STEP = 0.05
 OPEN, CLOSE = 1.0, -1.0
+#: How high above the block or puck (its centre) the gripper crosses over it, metres.
+CLEARANCE = 0.08
 
 
-def _toward(target: Vec, grip: Vec, gain: float = 1.0, per_axis: bool = False) -> Vec:
+def _toward(target: Vec, grip: Vec, gain: float = 1.0) -> Vec:
     """The (dx, dy, dz) that moves the gripper from ``grip`` toward ``target``, at most one step's worth.
 
-    The move is scaled down as a whole, so its direction stays on the target; ``per_axis`` clips each
-    axis to [-1, 1] instead (faster, off the straight line).
+    The move is scaled down as a whole, not clipped per axis, so its direction stays on the target.
     """
     move = gain * (target - grip) / STEP
-    if per_axis:
-        return np.clip(move, -1.0, 1.0)
     peak = float(np.abs(move).max())
     return move / peak if peak > 1.0 else move
 
@@ -60,29 +59,33 @@ def _behind(obj: Vec, goal: Vec, offset: float) -> tuple[Vec, Vec]:
     return u, obj[:2] - offset * u
 
 
-def _push_to(o: Vec, goal: Vec, offset: float, speed: float, per_axis: bool = False) -> Vec:
-    """Line the gripper up behind the object (seen from the goal), then push it along the line.
+def _line_up(grip: Vec, obj: Vec, start: Vec) -> Vec:
+    """Rise, cross above the object to ``start`` (xy), then come down to the object's height.
 
-    ``per_axis``: the push moves as :func:`_toward` with ``per_axis=True``.
+    Rising first, before any sideways move, keeps the gripper from knocking the object when it
+    lies between the gripper and ``start``.
     """
+    above = obj[2] + CLEARANCE
+    if np.linalg.norm(grip[:2] - start) > 0.01:
+        if grip[2] < above - 0.01:
+            return np.array([0.0, 0.0, 1.0])
+        return _toward(np.append(start, above), grip)
+    return _toward(np.append(start, obj[2]), grip)
+
+
+def _push_to(o: Vec, goal: Vec, offset: float, speed: float) -> Vec:
+    """Line the gripper up behind the object (seen from the goal), then push it along the line."""
     grip, obj = o[:3], o[3:6]
     u, start = _behind(obj, goal, offset)
     rel = grip[:2] - obj[:2]
     along = float(rel @ u)
-    side = rel - along * u
-    lateral = float(np.linalg.norm(side))
+    lateral = float(np.linalg.norm(rel - along * u))
     low = obj[2]
     if along < -0.6 * offset and lateral < 0.012 and abs(grip[2] - low) < 0.01:
         # In line and low: push, aiming the gripper where it stands when the object is on the goal.
         target = np.append(goal[:2] - offset * u, low)
-        return _toward(target, grip, gain=speed, per_axis=per_axis)
-    if np.linalg.norm(grip[:2] - start) > 0.01:
-        # Go round above the object: rise first, so moving over does not knock it.
-        above = low + 0.05
-        if grip[2] < above - 0.01 and np.linalg.norm(rel) < offset + 0.02:
-            return np.array([0.0, 0.0, 1.0])
-        return _toward(np.append(start, above), grip)
-    return _toward(np.append(start, low), grip)
+        return _toward(target, grip, gain=speed)
+    return _line_up(grip, obj, start)
 
 
 def push(obs: Mapping[str, Any]) -> Vec:
@@ -118,26 +121,34 @@ CONTACT = 0.06
 
 
 def slide(obs: Mapping[str, Any]) -> Vec:
-    """FetchSlide: push the puck toward the goal and let go once it will coast there.
+    """FetchSlide: line up behind the puck, push it toward the goal and let go once it will coast there.
 
     A sliding puck slows down at a nearly constant rate a, so from speed v it coasts about v²/(2a):
-    the gripper pushes it (as in :func:`push`, but at full speed on each axis: a puck hit along the
-    straight line did not get far enough in the measurement) until its speed toward the goal reaches
-    sqrt(2·a·D) for the distance D left, then holds still and lets it slide. A sliding puck out of the
-    gripper's touch is left alone; one that stops short is pushed again. This is the weakest of the
-    four experts (``benchmarks/robotics_experts.py``): the puck curves (its speed across the main
-    axis lasts longer than along it) and the rule does not model that.
+    the gripper pushes it until its speed toward the goal reaches sqrt(2·a·D) for the distance D
+    left, then holds still and lets it slide. A sliding puck out of the gripper's touch is left
+    alone; one that stops short is pushed again. This is the weakest of the four experts (about two
+    episodes in three, ``benchmarks/robotics_experts.py``): the puck does not slow down evenly (its
+    speed across the main axis of travel lasts longer than along it, and it slows less at low
+    speed), so it curves and its stopping point scatters; aiming corrections tried for that (halving
+    or enlarging the cross-axis aim, other decelerations) did not do better.
     """
     o = np.asarray(obs["observation"], dtype=np.float64)
     goal = np.asarray(obs["desired_goal"], dtype=np.float64)
     grip, puck = o[:3], o[3:6]
     velocity = (o[14:17] + o[20:23])[:2]  # the puck's own displacement a step (Fetch gives it relative)
-    u, _ = _behind(puck, goal, 0.045)
-    needed = math.sqrt(2.0 * SLIDE_DECELERATION * float(np.linalg.norm(goal[:2] - puck[:2])))
+    offset = goal[:2] - puck[:2]
+    u = offset / max(float(np.linalg.norm(offset)), 1e-6)
+    needed = math.sqrt(2.0 * SLIDE_DECELERATION * float(np.linalg.norm(offset)))
     sliding = float(np.linalg.norm(velocity)) > 0.004
     if float(velocity @ u) >= needed or (sliding and float(np.linalg.norm(grip[:2] - puck[:2])) > CONTACT):
         return _action(np.zeros(3), 0.0)
-    return _action(_push_to(o, goal, offset=0.045, speed=1.0, per_axis=True), 0.0)
+    rel = grip[:2] - puck[:2]
+    along = float(rel @ u)
+    lateral = float(np.linalg.norm(rel - along * u))
+    if along < -0.03 and lateral < 0.01 and abs(grip[2] - puck[2]) < 0.012:
+        # In line and low: push toward the goal.
+        return _action(np.append(u, (puck[2] - grip[2]) / STEP), 0.0)
+    return _action(_line_up(grip, puck, puck[:2] - 0.05 * u), 0.0)
 
 
 #: The plan of each Fetch task (Gymnasium-Robotics name).
@@ -158,7 +169,7 @@ class FetchExpert:
 
     Example:
         >>> from r2wrap.tasks import make_env
-        >>> env = make_env("robotics/FetchReach-v4", seed=0)
+        >>> env = make_env("robotics/FetchReach-v4", seed=0, gamma=0.95)
         >>> expert = FetchExpert("robotics/FetchReach-v4")
         >>> obs, _ = env.reset()
         >>> for step in range(50):
