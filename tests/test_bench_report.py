@@ -143,8 +143,12 @@ def test_figure2_points_by_hand(tmp_path: Path) -> None:
             curves[("r2", "bp", seed, (("horizon", h), ("bonus_scale", 1)))] = rates
     curves[("r2", "bp", 0, (("horizon", 5), ("bonus_scale", 0.5)))] = [0, 0.1, 0.2, 0.5, 0.6]
     curves[("r2", "bp", 1, (("horizon", 5), ("bonus_scale", 0.5)))] = [0, 0, 0, 0, 0.4]
+    curves[("r2", "bp", 0, (("horizon", 10), ("bonus_scale", 1)))] = [0, 0, 0, 0, 0]
     root = _grid_folder(tmp_path / "f2", curves, swept=["horizon", "bonus_scale"])
+    # a run still going (L = 10) is left out: whether it reaches the threshold is not known yet
+    (root / "bp/r2-horizon10-bonus_scale1-seed0/summary.json").write_text('{"complete": false}')
     rep = write_report(root, figure2=True, reps=50, echo=lambda _m: None)
+    assert {r["value"] for r in rep.figure2 if r["panel"] == "horizon"} == {1, 5}
     got = {(r["panel"], r["value"], r["threshold"]): (r["mean"], r["reached"]) for r in rep.figure2}
     assert got[("horizon", 1, 0.5)] == (2000, 2) and got[("horizon", 5, 0.9)] == (2000, 2)
     # one seed never reaches .5 within 4000 steps: counted at the budget, 1 of 2 reached

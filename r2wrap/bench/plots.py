@@ -112,10 +112,14 @@ def plot_profiles(
 def figure2_points(
     records: Sequence[RunRecord], key: str, fixed: Mapping[str, Any], threshold: float
 ) -> list[tuple[Any, list[int | None], int]]:
-    """For each value of ``key`` (runs whose other settings equal ``fixed``): steps to ``threshold`` per seed."""
+    """For each value of ``key`` (finished runs whose other settings equal ``fixed``): steps to ``threshold`` per seed.
+
+    Note:
+        A run still going is left out: its budget is not reached, so "never reached" would be unknown.
+    """
     by: dict[Any, list[RunRecord]] = {}
     for r in records:
-        if key in r.settings and all(r.settings.get(k) == v for k, v in fixed.items()):
+        if r.complete and key in r.settings and all(r.settings.get(k) == v for k, v in fixed.items()):
             by.setdefault(r.settings[key], []).append(r)
     out = []
     for value in sorted(by):
