@@ -133,3 +133,56 @@ def test_stir2_total_by_hand() -> None:
     # BC on the demo row only: π(s) = s₁ = −.5 vs a = 1: 2.25, × 3
     actor_extra = model._extra_actor_losses(batch)
     assert sum(actor_extra.values()).item() == pytest.approx(3.0 * 2.25)
+
+
+class StubEnsemble:
+    """Q_j(s, a) = s₀ + j·a for j = 1..4."""
+
+    n_critics = 4
+
+    def __call__(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        return tuple(obs[:, :1] + j * actions for j in range(1, 5))
+
+
+def test_rlpd_target_takes_the_min_over_a_random_pair_by_hand() -> None:
+    from r2wrap.baselines import RLPD
+
+    kw = {**_kw(), "policy_kwargs": dict(net_arch=[4], n_critics=4)}
+    model = RLPD("MlpPolicy", TaggedEnv(), target_critics=2, **kw)
+    model.critic = model.critic_target = StubEnsemble()
+    model.actor = StubActor()
+    obs = T([[1.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    seen = set()
+    for seed in range(20):
+        th.manual_seed(seed)
+        pair = th.randperm(4)[:2] + 1  # the critics (1-based j) the target draws with this seed
+        th.manual_seed(seed)
+        v = model._soft_value(obs, T(ALPHA)).flatten().numpy()
+        # ã = 0.5: Q_j = s₀ + 0.5·j, min over the pair, minus α·log π = +0.2
+        want = obs[:, 0].numpy() + 0.5 * int(pair.min()) + ALPHA
+        np.testing.assert_allclose(v, want, rtol=1e-6)
+        seen.add(int(pair.min()))
+    assert seen == {1, 2, 3}  # not always the min over all four critics
+    model.target_critics = None  # None: SB3's min over all
+    np.testing.assert_allclose(model._soft_value(obs, T(ALPHA)).flatten().numpy(), obs[:, 0].numpy() + 0.5 + ALPHA)
+    # the actor maximises the mean over the critics: mean_j (s₀ + j·a) = s₀ + 2.5·a
+    q_pi = th.cat(model.critic(obs, T([[1.0], [2.0]])), dim=1)
+    np.testing.assert_allclose(model._actor_q(q_pi).flatten().numpy(), [1 + 2.5, 3 + 5.0])
+
+
+def test_rlpd_makes_gradient_steps_critic_updates_and_one_actor_update() -> None:
+    from stable_baselines3.common.logger import configure
+
+    from r2wrap.baselines import RLPD
+
+    model = RLPD("MlpPolicy", TaggedEnv(), gradient_steps=3, learning_starts=0, batch_size=4, **_kw())
+    model.set_logger(configure(None, [""]))
+    for t in range(10):
+        s = np.array([[t, 0, 0]], np.float32)
+        model.replay_buffer.add(s, s + 1, np.zeros((1, 1)), np.array([0.0]), np.array([t == 9]), [{}])
+    calls = []
+    critic_step, actor_step = model._critic_step, model._actor_step
+    model._critic_step = lambda *a: (calls.append("critic"), critic_step(*a))  # type: ignore[method-assign]
+    model._actor_step = lambda *a: (calls.append("actor"), actor_step(*a))  # type: ignore[method-assign]
+    model.train(gradient_steps=3, batch_size=4)
+    assert calls == ["critic", "critic", "critic", "actor"] and model._n_updates == 3

@@ -1,0 +1,63 @@
+"""The demo mix inside the comparison learners: SAC-Demo, SAC-fD, SAC-SAIL, RLPD; the BC learners' own demo buffer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import r2wrap
+from r2wrap.baselines import build
+from r2wrap.baselines._toy import toy_demos
+from r2wrap.sb3.demo_mix import DemoMixMixin
+from r2wrap.testing.envs import TaggedEnv
+
+TINY = {"net_arch": [8], "batch_size": 16, "learning_starts": 40, "buffer_size": 60}
+
+
+def _env():
+    return r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=[3, None, 5], max_episode_steps=8), gamma=0.95)
+
+
+@pytest.mark.parametrize("method", ["demo", "fd", "sail", "rlpd"])
+def test_demo_in_buffer_learners_mix_and_keep_the_demos_apart(method: str) -> None:
+    demos = toy_demos(4, 5)
+    hyper = {**TINY, "demo_fraction": 0.5, **({"n_critics": 3, "gradient_steps": 1} if method == "rlpd" else {})}
+    model, _ = build(method, _env(), demos=demos, seed=0, hyper=hyper)
+    buf = model.replay_buffer
+    assert isinstance(buf, DemoMixMixin) and buf.demo_size() == 20
+    model.learn(150)  # the online ring (60 rows) wraps
+    assert buf.full and buf.demo_size() == 20
+    np.testing.assert_array_equal(buf.demo_buffer.observations[:, 0], demos.observations)
+    np.random.seed(0)
+    batch = model._sample(16)
+    assert len(batch.rewards) == 16
+    demo_rows = (batch.observations[:, 2] == 0).numpy()  # toy demos carry 0 in column 2, TaggedEnv's obs its step
+    assert demo_rows[8:].all()
+    if method == "fd":
+        assert batch.nstep is not None and len(batch.nstep.rewards) == 16  # both views of both parts
+    if method == "sail":
+        # the demos' returns-to-go were written in the store (not in the online ring): G = 100·0.95^(4 − step)
+        store = buf.demo_buffer
+        want = 100 * 0.95 ** (4 - demos.observations[:, 1])
+        np.testing.assert_allclose(store.returns_base[:, 0], want, rtol=1e-6)
+        assert batch.returns is not None and np.isfinite(batch.returns[8:].numpy()).all()
+    if batch.is_demo is not None:
+        assert batch.is_demo.flatten().tolist() == [False] * 8 + [True] * 8
+
+
+def test_stir2_demo_buffer_survives_save_and_follows_the_loaded_schedule(tmp_path) -> None:
+    from r2wrap.baselines import STIR2
+
+    model, _ = build("stir2", _env(), demos=toy_demos(4, 5), seed=0, hyper={**TINY, "demo_batch_size": 8})
+    model.learn(120)
+    model.save(tmp_path / "m")
+    loaded = STIR2.load(tmp_path / "m", env=_env())
+    assert loaded.demo_buffer is not None and loaded.demo_buffer.size() == 20
+    np.testing.assert_array_equal(loaded.demo_buffer.raw_rewards, model.demo_buffer.raw_rewards)
+    assert loaded.demo_buffer.schedule is not loaded.replay_buffer.schedule  # a pickled copy, until sampled
+    loaded.replay_buffer.schedule.record_many([True] * 30)  # the loaded model's own schedule moves
+    loaded._sample_demos(4)
+    assert loaded.demo_buffer.schedule is loaded.replay_buffer.schedule
+    bonus_rows = loaded.demo_buffer.bonus_mask
+    np.testing.assert_allclose(loaded.demo_buffer.rewards[bonus_rows], loaded.replay_buffer.schedule.value)
+    loaded.learn(30, reset_num_timesteps=False)
