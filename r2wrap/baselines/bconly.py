@@ -24,7 +24,10 @@ class BCOnly(SACBC):
         takes **no env step**: ``num_timesteps`` counts updates, so callbacks that act every N calls
         (evaluation, checkpoints) work unchanged. Every method that learns from the env has to beat
         this floor (measured here: 2000 updates give .85–1.0 on reach-v3 and button-press-v3).
-        Logs ``train/bc_loss`` every 1000 updates. The policy saves and loads as SAC's.
+        Logs ``train/bc_loss`` every 1000 updates. The policy saves and loads as SAC's, the demo
+        buffer with it (``BCOnly.load`` can go on learning without the demos written again). The
+        recipe settings that shape the critic or the online batch (``demo_fraction``,
+        ``critic_layer_norm``, ``n_critics``, ``gradient_steps``) have no effect here.
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
