@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -13,7 +14,72 @@ from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
 from r2wrap.schedule import BonusSchedule
 
-__all__ = ["Episode", "EpisodeRelabeler", "make_schedule"]
+__all__ = ["Episode", "EpisodeEnd", "EpisodeRelabeler", "episode_end", "make_schedule"]
+
+
+class EpisodeEnd(Enum):
+    """How an episode ended: the one notion every R² bookkeeping layer reads.
+
+    Note:
+        - ``SUCCESS``: terminated with the success signal on. The only end that gets the bonus;
+          ζ records a success.
+        - ``FAILURE``: terminated without success. No bonus; ζ records a failure.
+        - ``TRUNCATED``: cut by a time limit (truncated, not terminated). **Never a success**, even
+          when the success signal is on at that step (``terminate_on_success=False`` and a success
+          on the last step): the learner bootstraps through it, so it is no terminal success. No
+          bonus; ζ records a failure.
+        - ``ABANDONED``: the learner reset the env mid-episode (a second ``learn()`` that resets,
+          a resume from a mid-episode checkpoint). No bonus, no return-to-go past it, and ζ does not
+          record it; in a replay buffer its last stored row reads as a time-limit cut (SB3's
+          ``dones=1, timeouts=1``), so 1-step and n-step targets bootstrap there and stop.
+
+        :func:`episode_end` classifies a step; :class:`EpisodeRelabeler`,
+        :class:`r2wrap.RewardRelabelWrapper`, :class:`r2wrap.sb3.R2Callback`, the R² and return
+        replay buffers and :func:`r2wrap.testing.assert_relabelled` all read it.
+
+    Example:
+        >>> [(e.name, e.success, e.recorded, e.bootstrap) for e in EpisodeEnd][2:]
+        [('TRUNCATED', False, True, True), ('ABANDONED', False, False, True)]
+    """
+
+    SUCCESS = "success"
+    FAILURE = "failure"
+    TRUNCATED = "truncated"
+    ABANDONED = "abandoned"
+
+    @property
+    def success(self) -> bool:
+        """Whether the episode gets the R² bonus and counts as a success in ζ."""
+        return self is EpisodeEnd.SUCCESS
+
+    @property
+    def recorded(self) -> bool:
+        """Whether ζ records the outcome (every real end; not an abandoned episode)."""
+        return self is not EpisodeEnd.ABANDONED
+
+    @property
+    def bootstrap(self) -> bool:
+        """Whether a TD target bootstraps at the last step (a time-limit cut or an abandonment)."""
+        return self in (EpisodeEnd.TRUNCATED, EpisodeEnd.ABANDONED)
+
+
+def episode_end(terminated: bool, truncated: bool, success: bool) -> EpisodeEnd | None:
+    """How a step ends its episode, or None when the episode goes on.
+
+    Termination wins over truncation (Gymnasium allows both flags on one step); a truncation is
+    never a success.
+
+    Example:
+        >>> episode_end(True, False, True), episode_end(True, True, True), episode_end(False, True, True)
+        (<EpisodeEnd.SUCCESS: 'success'>, <EpisodeEnd.SUCCESS: 'success'>, <EpisodeEnd.TRUNCATED: 'truncated'>)
+        >>> episode_end(True, False, False), episode_end(False, False, True) is None
+        (<EpisodeEnd.FAILURE: 'failure'>, True)
+    """
+    if terminated:
+        return EpisodeEnd.SUCCESS if success else EpisodeEnd.FAILURE
+    if truncated:
+        return EpisodeEnd.TRUNCATED
+    return None
 
 
 def make_schedule(
@@ -56,11 +122,13 @@ class Episode:
         env_index: which sub-env it came from.
         raw_rewards: the rewards as the env gave them.
         rewards: the R²-relabelled rewards.
-        success: whether it ended in success.
-        truncated: whether it was cut by a time limit.
-        bonus: the bonus written (b·(1−ζ)·decay at the time it ended; 0 when it failed).
+        success: whether it ended in success (``end`` is ``EpisodeEnd.SUCCESS``).
+        truncated: whether its last step is a cut to bootstrap through (time limit or abandoned):
+            write it to a buffer as a truncation.
+        bonus: the bonus written (b·(1−ζ)·decay at the time it ended; 0 when it did not succeed).
         success_rate: ζ just before this episode was recorded.
         fields: every other per-step array that was pushed (obs, actions, ...), stacked.
+        end: how it ended (:class:`EpisodeEnd`).
     """
 
     env_index: int
@@ -71,6 +139,13 @@ class Episode:
     bonus: float
     success_rate: float
     fields: dict[str, NDArray[Any]] = field(default_factory=dict)
+    end: EpisodeEnd | None = None
+
+    def __post_init__(self) -> None:
+        if self.end is None:
+            self.end = (
+                EpisodeEnd.SUCCESS if self.success else (EpisodeEnd.TRUNCATED if self.truncated else EpisodeEnd.FAILURE)
+            )
 
     @property
     def length(self) -> int:
@@ -145,14 +220,14 @@ class EpisodeRelabeler:
         self._rewards[env_index].append(float(reward))
         self._steps[env_index].append(fields)
 
-    def _close(self, env_index: int, success: bool, truncated: bool, bonus: float, rate: float) -> Episode:
+    def _close(self, env_index: int, end: EpisodeEnd, bonus: float, rate: float) -> Episode:
         raw = np.asarray(self._rewards[env_index], dtype=np.float64)
         steps = self._steps[env_index]
         stacked = {k: np.stack([np.asarray(s[k]) for s in steps]) for k in steps[0]} if steps[0] else {}
-        written = bonus if success else 0.0
-        rewards = relabel_rewards(raw, success, self.horizon, written, mode=self.mode).astype(np.float64)
+        written = bonus if end.success else 0.0
+        rewards = relabel_rewards(raw, end.success, self.horizon, written, mode=self.mode).astype(np.float64)
         self._steps[env_index], self._rewards[env_index] = [], []
-        return Episode(env_index, raw, rewards, success, truncated, written, rate, stacked)
+        return Episode(env_index, raw, rewards, end.success, end.bootstrap, written, rate, stacked, end)
 
     def push(
         self,
@@ -164,14 +239,17 @@ class EpisodeRelabeler:
         success: bool,
         **fields: Any,
     ) -> Episode | None:
-        """Push one transition of one env; return its episode, relabelled, if this step ended it."""
+        """Push one transition of one env; return its episode, relabelled, if this step ended it.
+
+        A step that is truncated and not terminated ends the episode as ``EpisodeEnd.TRUNCATED``:
+        never a success, whatever ``success`` says (:func:`episode_end`).
+        """
         self._check_index(env_index)
         self._append(env_index, reward, fields)
-        if not (terminated or truncated):
+        end = episode_end(bool(terminated), bool(truncated), bool(success))
+        if end is None:
             return None
-        episode = self._close(
-            env_index, bool(success), bool(truncated), self.schedule.value, self.schedule.success_rate
-        )
+        episode = self._close(env_index, end, self.schedule.value, self.schedule.success_rate)
         self.schedule.record(episode.success)
         self._finished.append(episode)
         return episode
@@ -200,12 +278,35 @@ class EpisodeRelabeler:
         ended: list[Episode] = []
         for i in range(self.n_envs):
             self._append(i, float(r[i]), {k: v[i] for k, v in arrays.items()})
-            if te[i] or tr[i]:
-                ended.append(self._close(i, bool(su[i]), bool(tr[i]), bonus, rate))
+            end = episode_end(bool(te[i]), bool(tr[i]), bool(su[i]))
+            if end is not None:
+                ended.append(self._close(i, end, bonus, rate))
         for ep in ended:
             self.schedule.record(ep.success)
         self._finished.extend(ended)
         return ended
+
+    def abandon(self, env_index: int | None = None) -> list[Episode]:
+        """End the running episode of ``env_index`` (every env: None) as ``EpisodeEnd.ABANDONED``.
+
+        Call it when your loop resets an env mid-episode. The episodes come back (and from
+        :meth:`pop`) with their raw rewards, no bonus and ``truncated=True``: write their last
+        step as a cut. ζ does not record them. Envs with no running step are skipped.
+
+        Example:
+            >>> rl = EpisodeRelabeler(1, horizon=2, bonus=1.0)
+            >>> _ = rl.push(0, reward=0.0, terminated=False, truncated=False, success=False)
+            >>> [(ep.end.name, ep.length, ep.truncated) for ep in rl.abandon()], rl.schedule.episodes
+            ([('ABANDONED', 1, True)], 0)
+        """
+        if env_index is not None:
+            self._check_index(env_index)
+        indices = range(self.n_envs) if env_index is None else [env_index]
+        out = [
+            self._close(i, EpisodeEnd.ABANDONED, 0.0, self.schedule.success_rate) for i in indices if self._rewards[i]
+        ]
+        self._finished.extend(out)
+        return out
 
     def pop(self) -> list[Episode]:
         """Return the episodes finished since the last call, oldest first, and forget them."""

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from r2wrap.bound import default_bonus, max_bonus, validate_gamma, validate_horizon, validate_success_reward
-from r2wrap.episodes import make_schedule
+from r2wrap.episodes import EpisodeEnd, episode_end, make_schedule
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
 from r2wrap.schedule import BonusSchedule
@@ -30,7 +30,11 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         ``info[success_key]``, else from ``info["success"]`` (Meta-World) or ``info["is_success"]``
         (Gymnasium-Robotics, panda-gym). An env with none of them gets
         :class:`~r2wrap.errors.MissingSuccessSignalError` on the first step. A time-limit
-        truncation is never a success. Each step's info gets ``env_reward`` (the env's own reward)
+        truncation is never a success (:class:`r2wrap.episodes.EpisodeEnd`): with
+        ``terminate_on_success=False`` a success on the last, truncated step keeps its reward R
+        but the episode is reported and counted as not successful (``is_success`` False on that
+        step, no bonus), as every learner-side layer counts it, because the learner bootstraps
+        through it. Each step's info gets ``env_reward`` (the env's own reward)
         and ``is_success`` (read by SB3's ``rollout/success_rate``); the step that ends an episode
         gets ``info["r2"]`` with ``success``, ``length``, ``bonus``, ``rewards`` (the episode's
         rewards relabelled, a tuple) and ``success_rate`` (ζ).
@@ -149,13 +153,17 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
                 f"the env returned a non-finite reward {env_reward!r} at step {len(self._rewards)}"
             )
         terminated = bool(terminated) or (success and self.terminate_on_success)
-        info["env_reward"], info["is_success"] = float(env_reward), success
+        end = episode_end(terminated, bool(truncated), success)
+        # A truncation is never a success: on a time-limit step that does not terminate,
+        # is_success is False even if the success signal is on (EpisodeEnd.TRUNCATED).
+        info["env_reward"], info["is_success"] = float(env_reward), success if end is None else end.success
         self._rewards.append(reward)
-        if terminated or truncated:
-            self._report(info, success)
+        if end is not None:
+            self._report(info, end)
         return obs, reward, terminated, bool(truncated), info
 
-    def _report(self, info: dict[str, Any], success: bool) -> None:
+    def _report(self, info: dict[str, Any], end: EpisodeEnd) -> None:
+        success = end.success
         if self._warn_undiscounted:
             self._warn_undiscounted = False
             default_bonus(self.success_reward, self.horizon, None, owner="RewardRelabelWrapper", stacklevel=4)

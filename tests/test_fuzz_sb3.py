@@ -68,6 +68,7 @@ def describe(checked: Any, buffer: Any, schedule: Any) -> None:
     event("bonus transitions checked" if checked.bonus_transitions else "no bonus transition")
     event("ring buffer wrapped" if buffer.full else "ring buffer not full")
     event("a running episode stored" if checked.running else "no running episode")
+    event("an abandoned episode stored" if checked.abandoned else "no abandoned episode")
 
 
 cases = {
@@ -85,10 +86,27 @@ cases = {
 }
 
 
+def run_in_chunks(model: SAC, venv: Any, n_steps: int, resets: list[bool], **learn_kwargs: Any) -> list[int]:
+    """learn() in ``len(resets) + 1`` calls; ``resets[k]``: call k+1 resets the envs (abandons episodes).
+
+    Returns the step counts after which the envs were reset (for the reference timeline).
+    """
+    chunks, done, reset_at = len(resets) + 1, 0, []
+    for k in range(chunks):
+        steps = n_steps * (k + 1) // chunks - done
+        if steps:
+            reset = k == 0 or resets[k - 1]
+            if reset and k:
+                reset_at.append(done)
+            model.learn(steps * venv.num_envs, reset_num_timesteps=reset, **learn_kwargs)
+        done += steps
+    return reset_at
+
+
 @FUZZ
-@given(**cases, chunks=st.integers(1, 3))
+@given(**cases, resets=st.lists(st.booleans(), max_size=2))
 def test_r2_callback_against_reference(
-    chunks: int,
+    resets: list[bool],
     env_patterns: list[list[int | None]],
     limit: int,
     n_steps: int,
@@ -106,23 +124,22 @@ def test_r2_callback_against_reference(
     bonus = frac * discounted_bound(horizon, GAMMA)
     model = sac(venv, rows, dict_obs)
     callback = R2Callback(horizon=horizon, bonus=bonus, mode=mode, adaptive=adaptive, window=window, **options(decay))
-    # The run may come in several learn() calls (a chunked or resumed run): episodes run across them.
-    done = 0
-    for k in range(chunks):
-        steps = n_steps * (k + 1) // chunks - done
-        if steps:
-            model.learn(steps * venv.num_envs, callback=callback, reset_num_timesteps=k == 0)
-        done += steps
+    # The run may come in several learn() calls (a chunked or resumed run): episodes run across those
+    # with reset_num_timesteps=False; those with True reset the envs and abandon the running episodes.
+    reset_at = run_in_chunks(model, venv, n_steps, resets, callback=callback)
     # The callback freezes the bonus when the episode ends; same-step episodes share it.
-    expected, _ = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, **options(decay))
+    expected, _ = reference_bonuses(
+        venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, resets=reset_at, **options(decay)
+    )
     checked = assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=expected, mode=mode)
     describe(checked, model.replay_buffer, callback.schedule)
 
 
 @FUZZ
-@given(**cases, n_step=st.booleans())
+@given(**cases, n_step=st.booleans(), resets=st.lists(st.booleans(), max_size=2))
 def test_r2_replay_buffer_against_reference(
     n_step: bool,
+    resets: list[bool],
     env_patterns: list[list[int | None]],
     limit: int,
     n_steps: int,
@@ -137,7 +154,7 @@ def test_r2_replay_buffer_against_reference(
 ) -> None:
     key = "observation" if dict_obs else None
     venv = make_tagged_vec_env(len(env_patterns), patterns=env_patterns, max_episode_steps=limit, observation_key=key)
-    bonus = frac * 100.0 / horizon  # no gamma given to the buffer: the undiscounted bound
+    bonus = frac * discounted_bound(horizon, GAMMA)  # the buffer takes the model's gamma
     model = sac(
         venv,
         rows,
@@ -151,9 +168,11 @@ def test_r2_replay_buffer_against_reference(
             "schedule_kwargs": {"adaptive": adaptive, "window": window, **options(decay)},
         },
     )
-    model.learn(n_steps * venv.num_envs)
+    reset_at = run_in_chunks(model, venv, n_steps, resets)
     # The buffer applies the schedule's current value to every stored bonus transition.
-    _, now = reference_bonuses(venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, **options(decay))
+    _, now = reference_bonuses(
+        venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, resets=reset_at, **options(decay)
+    )
     assert model.replay_buffer.schedule.value == pytest.approx(now)
     checked = assert_relabelled(model.replay_buffer, env=venv, horizon=horizon, bonus=now, mode=mode)
     describe(checked, model.replay_buffer, model.replay_buffer.schedule)

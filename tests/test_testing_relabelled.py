@@ -80,11 +80,15 @@ def test_running_episode_must_stay_raw() -> None:
         assert_relabelled({"observations": obs, "rewards": np.array([0, 5, 5.0])}, env=env, horizon=2, bonus=5.0)
 
 
-def test_a_later_episode_means_ended_even_if_the_final_step_is_gone() -> None:
+def test_a_later_episode_without_the_final_step_means_abandoned() -> None:
+    # Storage keeps the newest steps, so an episode whose final step is missing while a later episode
+    # is stored was abandoned by a reset (issue 8.1): raw rewards, no bonus.
     env = TaggedEnv(success_at=3, max_episode_steps=10)
-    obs = np.array([[0, 0, 1], [0, 1, 0]], dtype=np.float32)  # episode 0 lost its final step (not FIFO)
-    checked = assert_relabelled({"observations": obs, "rewards": [5.0, 0.0]}, env=env, horizon=2, bonus=5.0)
-    assert checked.ended == 1
+    obs = np.array([[0, 0, 1], [0, 1, 0]], dtype=np.float32)
+    checked = assert_relabelled({"observations": obs, "rewards": [0.0, 0.0]}, env=env, horizon=2, bonus=5.0)
+    assert (checked.ended, checked.abandoned, checked.running) == (0, 1, 1)
+    with pytest.raises(RelabelAssertionError, match=r"step 1 of an abandoned .*reward 5, expected 0"):
+        assert_relabelled({"observations": obs, "rewards": [5.0, 0.0]}, env=env, horizon=2, bonus=5.0)
 
 
 def test_bonus_one_step_too_early_is_caught() -> None:

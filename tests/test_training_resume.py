@@ -181,3 +181,34 @@ def test_resume_without_checkpoint_is_refused(tmp_path: Path) -> None:
 
     (tmp_path / "config.yaml").write_text("options: {task: 'test_training_resume:CoinEnv'}\n")
     assert main(["train", "--resume", str(tmp_path)]) == 2
+
+
+@pytest.mark.parametrize("method", ["r2", "sail", "fd"])
+def test_resume_from_a_mid_episode_checkpoint_cuts_the_abandoned_episode(tmp_path: Path, method: str) -> None:
+    """Issue 8.1: the end-of-run checkpoint is mid-episode; after --resume its episode reads as a cut."""
+    from r2wrap.training import TrainConfig, train
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    cfg = TrainConfig(
+        task="test_training_resume:CoinEnv",
+        method=method,
+        steps=13,  # episodes of CoinEnv are at most 8 steps: step 13 is inside an episode
+        seed=0,
+        eval_every=1000,
+        eval_episodes=1,
+        checkpoint_every=1000,
+        run_dir=str(tmp_path / "run"),
+        progress=False,
+        hyper={"learning_starts": 1000, "net_arch": [4], "buffer_size": 100},
+    )
+    train(cfg)
+    before = _buffer(_latest(tmp_path / "run"))
+    row = before.pos - 1
+    assert before.dones[row, 0] == 0  # the checkpoint holds a running episode
+    train(cfg.replace(steps=20), resume=True)
+    after = _buffer(_latest(tmp_path / "run"))
+    assert after.dones[row, 0] == 1 and after.timeouts[row, 0] == 1
+    if method == "r2":
+        assert after.steps_to_end[row, 0] == -1
+    if method == "sail":
+        assert not np.isnan(after.returns_base[row, 0])  # closed as a truncated episode, not joined

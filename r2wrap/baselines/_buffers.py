@@ -17,6 +17,7 @@ from r2wrap.baselines._sac import as_batch
 from r2wrap.errors import InvalidParameterError
 from r2wrap.sb3 import R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.sb3._gamma import learner_gamma
+from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.transitions import Transitions
 
 __all__ = [
@@ -94,7 +95,7 @@ class TwoHorizonMixin:
         return as_batch(one)._replace(nstep=ReplayBufferSamples(*nstep[:6]))
 
 
-class ReturnsMixin:
+class ReturnsMixin(EpisodeBoundaryMixin):
     """Keeps per transition the discounted return-to-go of its episode, written when the episode ends.
 
     Note:
@@ -105,6 +106,8 @@ class ReturnsMixin:
         whose episode the ring buffer cut); time-limit truncated episodes get the return of the
         steps they have (no bootstrap). Demonstrations written by ``add_demonstrations`` get their
         returns from :meth:`after_demonstrations` (the learners' ``add_demonstrations`` calls it);
+        an episode abandoned by a reset (:class:`r2wrap.episodes.EpisodeEnd`) gets, like a
+        truncated one, the return of the steps it has, never one summed across the reset;
         rows written behind the buffer's back make the running episodes restart after them, so an
         online return never sums across them. ``gamma`` is the learner's: a buffer that SB3 builds
         takes the model's; one built by hand must be given it.
@@ -153,14 +156,24 @@ class ReturnsMixin:
         self._writes += 1
         self._next_row = self.pos
         for e in np.flatnonzero(np.asarray(done, dtype=bool).reshape(self.n_envs)):
-            first = max(int(self._ret_start[e]), count + 1 - self.buffer_size)
-            rows = np.arange(first, count + 1) % self.buffer_size
-            bonus = self._bonus_rows(rows, int(e))
+            self._close_returns(int(e), count + 1)
+
+    def _close_returns(self, e: int, end: int) -> None:
+        """Write the returns of env ``e``'s episode, whose last write is ``end - 1``."""
+        first = max(int(self._ret_start[e]), end - self.buffer_size)
+        if first < end:
+            rows = np.arange(first, end) % self.buffer_size
+            bonus = self._bonus_rows(rows, e)
             base = self.rewards[rows, e].astype(np.float64) - self._bonus_now() * bonus
             lengths = np.array([len(rows)])
             self.returns_base[rows, e] = discounted_returns(base, lengths, self.return_gamma)
             self.returns_bonus[rows, e] = discounted_returns(bonus, lengths, self.return_gamma)
-            self._ret_start[e] = count + 1
+        self._ret_start[e] = end
+
+    def _episodes_abandoned(self, envs: np.ndarray) -> None:
+        for e in envs.tolist():  # as a truncated episode: the return of the steps it has
+            self._close_returns(int(e), self._writes)
+        super()._episodes_abandoned(envs)
 
     def after_demonstrations(self, demos: Transitions) -> None:
         """Fill the returns of the demo rows ``add_demonstrations`` just wrote (its column layout)."""
@@ -190,7 +203,7 @@ class ReturnsMixin:
         return batch._replace(returns=returns)
 
 
-class NStepPairReplayBuffer(TwoHorizonMixin, NStepReplayBuffer):
+class NStepPairReplayBuffer(TwoHorizonMixin, EpisodeBoundaryMixin, NStepReplayBuffer):
     """SB3's ``NStepReplayBuffer`` returning both views: 1-step fields and ``.nstep`` (SAC-fD)."""
 
 

@@ -8,17 +8,18 @@ import numpy as np
 from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer, ReplayBuffer
 
 from r2wrap.bound import validate_horizon
-from r2wrap.episodes import make_schedule
+from r2wrap.episodes import EpisodeEnd, make_schedule
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.sb3._gamma import learner_gamma
-from r2wrap.sb3._success import info_success
+from r2wrap.sb3._success import step_end
+from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.schedule import BonusSchedule
 
 __all__ = ["R2BufferMixin", "R2DictReplayBuffer", "R2NStepReplayBuffer", "R2ReplayBuffer"]
 
 
-class R2BufferMixin:
+class R2BufferMixin(EpisodeBoundaryMixin):
     """The R² bookkeeping shared by the R² buffers (mixed in before an SB3 buffer class).
 
     Note:
@@ -32,6 +33,15 @@ class R2BufferMixin:
         per batch. Being in ``rewards`` before sampling, the bonus enters n-step sums as a reward
         (:class:`R2NStepReplayBuffer`). Steps of an episode that the ring buffer overwrote before
         the episode ended are skipped, never mislabelled.
+
+        How each episode ended is :class:`r2wrap.episodes.EpisodeEnd`: only ``SUCCESS`` (a done
+        step that is not SB3's ``TimeLimit.truncated``, with success in its info) gets the bonus;
+        a success on a time-limit step is a truncation, never a success. An episode abandoned by
+        a reset (a second ``learn()``, a resume) is found when the next stored observation does
+        not continue it (:mod:`r2wrap.sb3.boundaries`): its last row becomes a cut
+        (``dones=1, timeouts=1``), it gets no bonus and ζ does not record it. Call
+        :meth:`abandon_episodes` yourself after resetting envs whose reset observation could
+        equal where the episode stopped.
     """
 
     buffer_size: int
@@ -111,14 +121,14 @@ class R2BufferMixin:
                 f"`reward` should be finite. Received {np.asarray(reward).tolist()}; the transition was not stored"
             )
         done = np.asarray(done, dtype=bool).reshape(self.n_envs)
-        successes = [info_success(infos[e], int(e)) for e in np.flatnonzero(done)]
-        super().add(obs, next_obs, action, reward, done, infos)  # type: ignore[misc]
+        ends = [step_end(infos[e], int(e)) for e in np.flatnonzero(done)]
+        super().add(obs, next_obs, action, reward, done, infos)  # abandoned episodes are cut in here
         self.raw_rewards[row] = np.asarray(reward, dtype=np.float32).reshape(self.n_envs)
         self.steps_to_end[row], self.is_demo[row], self.bonus_mask[row] = -1, False, False
         self.rows_written += 1
         marked: list[tuple[np.ndarray, int]] = []
-        for e, success in zip(np.flatnonzero(done).tolist(), successes, strict=True):
-            if success:
+        for e, end in zip(np.flatnonzero(done).tolist(), ends, strict=True):
+            if end is EpisodeEnd.SUCCESS:
                 # counts [first, count] are the episode's stored steps that are still in the buffer;
                 # e.g. size 4, start 2, count 7: counts 4..7 -> rows 0..3; counts 2, 3 were overwritten.
                 first = max(int(self.episode_start[e]), count - self.horizon, count + 1 - self.buffer_size)
@@ -129,13 +139,18 @@ class R2BufferMixin:
                 self.relabelled_episodes += 1
             self.episode_start[e] = count + 1
         # Record every outcome of this step first, then write: all rows get the same, current value.
-        for success in successes:
-            self.schedule.record(success)
+        for end in ends:
+            self.schedule.record(end.success)
         if self.schedule.value != self._written_value:
             self.refresh_bonus()
         else:
             for rows, e in marked:
                 self._write_bonus(rows, e)
+
+    def _episodes_abandoned(self, envs: np.ndarray) -> None:
+        # the next row starts a new episode; the abandoned one's rows keep their raw rewards
+        self.episode_start[envs] = self.rows_written
+        super()._episodes_abandoned(envs)
 
     # -- demonstrations ------------------------------------------------------------------------
     def _after_demo_rows(self, rows: np.ndarray, raw: np.ndarray, steps: np.ndarray, is_demo: np.ndarray) -> None:

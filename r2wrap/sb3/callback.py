@@ -9,12 +9,14 @@ import numpy as np
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
 from r2wrap.bound import validate_bonus, validate_horizon, validate_success_reward
 from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
-from r2wrap.sb3._success import info_success
+from r2wrap.sb3._success import step_end
+from r2wrap.sb3.boundaries import abandon_episodes, broken_episodes, running_episodes
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.schedule import BonusSchedule
 
@@ -32,9 +34,14 @@ class R2Callback(BaseCallback):
         when an episode ends in success, the L non-final steps before the success step get the bonus,
         added in place to ``model.replay_buffer.rewards`` (frozen at that moment, as in the authors'
         code; :class:`r2wrap.sb3.R2ReplayBuffer` instead applies the current bonus at sample time).
-        Failed and truncated episodes are left alone. Steps that the ring buffer has already
+        Failed and truncated episodes are left alone (:class:`r2wrap.episodes.EpisodeEnd`: a success
+        on a time-limit step is a truncation, never a success). Steps that the ring buffer has already
         overwritten are skipped, never mislabelled; if something else writes the buffer during an
-        episode (``pos`` jumps), that episode's earlier steps are skipped too.
+        episode (``pos`` jumps), that episode's earlier steps are skipped too. A ``learn()`` that
+        resets the envs (``reset_num_timesteps=True``, or a stored observation that does not
+        continue the buffer's last row) abandons the running episodes: they get no bonus, ζ does
+        not count them, and their last row becomes a cut (``dones=1, timeouts=1``) so that n-step
+        sums stop there (:func:`r2wrap.sb3.boundaries.abandon_episodes`).
 
         All episodes that end in the same env step get the same bonus, ``schedule.value`` before any
         of them is recorded; then each outcome is recorded, so ζ counts the episodes of all sub-envs.
@@ -113,12 +120,25 @@ class R2Callback(BaseCallback):
             self.schedule = make_schedule(None, self._bonus, self.horizon, r, model.gamma, **self._schedule_kwargs)
         setattr(model, MODEL_ATTR, self.schedule)
         n = self.training_env.num_envs
-        # learn(..., reset_num_timesteps=False) continues the running episodes: keep their rows.
-        # A fresh learn() (num_timesteps reset to 0) reset the envs: forget them.
-        continuing = model.num_timesteps > 0 and len(getattr(self, "_rows", ())) == n
-        if not continuing:
+        if len(getattr(self, "_rows", ())) != n:
             self._rows: list[deque[int]] = [deque(maxlen=self.horizon + 1) for _ in range(n)]
             self._expected_pos: int | None = None
+        # learn(..., reset_num_timesteps=False) continues the running episodes: keep their rows.
+        # A learn() that reset the envs abandoned them: cut them in the buffer, forget their rows.
+        for e in self._abandoned(model).tolist():
+            self._rows[e].clear()
+
+    def _abandoned(self, model: OffPolicyAlgorithm) -> np.ndarray:
+        """The running episodes this learn() abandoned, cut in the buffer (EpisodeEnd.ABANDONED)."""
+        if isinstance(self.buffer, HerReplayBuffer):  # HER keeps its own episode records
+            return np.zeros(0, dtype=np.int64)
+        if model.num_timesteps == 0:  # SB3 reset the envs (reset_num_timesteps=True)
+            envs = running_episodes(self.buffer)
+        else:  # the envs were reset if the observation to store does not continue the last row
+            normalized = model._vec_normalize_env is not None
+            obs = model._last_original_obs if normalized else model._last_obs
+            envs = broken_episodes(self.buffer, obs) if obs is not None else running_episodes(self.buffer)
+        return abandon_episodes(self.buffer, envs)
 
     def _env_success_reward(self) -> float:
         try:
@@ -146,16 +166,16 @@ class R2Callback(BaseCallback):
     def _relabel(self, ended: list[int], infos: list[dict[str, Any]]) -> None:
         assert self.schedule is not None  # set in _init_callback
         bonus = self.schedule.value  # one value for every episode that ends in this step
-        outcomes = [info_success(infos[e], e) for e in ended]
-        for e, success in zip(ended, outcomes, strict=True):
+        outcomes = [step_end(infos[e], e) for e in ended]  # a time-limit step is never a success
+        for e, end in zip(ended, outcomes, strict=True):
             idx = np.asarray(self._rows[e], dtype=np.int64)[:-1]  # the last row is this step: it keeps R
-            if success and idx.size and bonus > 0:
+            if end.success and idx.size and bonus > 0:
                 current = self.buffer.rewards[idx, e]
                 self.buffer.rewards[idx, e] = bonus if self.mode == "replace" else current + bonus
-            self.relabelled_episodes += int(success)
+            self.relabelled_episodes += int(end.success)
             self._rows[e].clear()
-        for success in outcomes:
-            self.schedule.record(success)
+        for end in outcomes:
+            self.schedule.record(end.success)
         self.logger.record("r2/bonus", bonus)
         self.logger.record("r2/success_rate", self.schedule.success_rate)
         self.logger.record("r2/relabelled_episodes", self.relabelled_episodes)

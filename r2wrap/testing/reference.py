@@ -25,27 +25,37 @@ class EpisodeTruth:
         episode: the episode index (0 for the first episode after construction).
         length: number of transitions (the success step when it succeeded, else the time limit).
         success: whether it ended in success.
+        success_step: the step (1-based) of a success signal that did not end the episode (R is
+            given there, no bonus: ``terminate_on_success=False``), else None.
     """
 
     env_id: int
     episode: int
     length: int
     success: bool
+    success_step: int | None = None
 
 
-def episode_truth(env: TaggedEnv, episode: int) -> EpisodeTruth:
-    """The truth of ``episode`` of ``env``, assuming the episode ends at its first success.
+def episode_truth(env: TaggedEnv, episode: int, *, terminate_on_success: bool = True) -> EpisodeTruth:
+    """The truth of ``episode`` of ``env``: it ends at its success (the R² form), else at the time limit.
+
+    With ``terminate_on_success=False`` (and an env that does not end on success itself) every
+    episode runs to the time limit and is no success: a truncation is never one, even when the
+    success signal is on at the last step; R is given on the success step.
 
     Example:
         >>> episode_truth(TaggedEnv(success_at=[3, None, 12], max_episode_steps=10), 0)
-        EpisodeTruth(env_id=0, episode=0, length=3, success=True)
+        EpisodeTruth(env_id=0, episode=0, length=3, success=True, success_step=None)
         >>> [episode_truth(TaggedEnv(success_at=[3, None, 12], max_episode_steps=10), k).length for k in (1, 2)]
         [10, 10]
+        >>> episode_truth(TaggedEnv(success_at=4, max_episode_steps=4), 0, terminate_on_success=False)
+        EpisodeTruth(env_id=0, episode=0, length=4, success=False, success_step=4)
     """
     step = env.success_step(episode)
-    if step is not None and 1 <= step <= env.max_episode_steps:
-        return EpisodeTruth(env.env_id, episode, int(step), True)
-    return EpisodeTruth(env.env_id, episode, env.max_episode_steps, False)
+    reached = step is not None and 1 <= step <= env.max_episode_steps
+    if reached and (terminate_on_success or env.terminate_on_success):
+        return EpisodeTruth(env.env_id, episode, int(step), True)  # type: ignore[arg-type]
+    return EpisodeTruth(env.env_id, episode, env.max_episode_steps, False, int(step) if reached else None)  # type: ignore[arg-type]
 
 
 def reference_rewards(
@@ -66,7 +76,7 @@ def reference_rewards(
     out = []
     for step in range(truth.length):
         is_final = step == truth.length - 1
-        reward = success_reward if (truth.success and is_final) else 0.0
+        reward = success_reward if (truth.success and is_final) or truth.success_step == step + 1 else 0.0
         steps_before_end = truth.length - 1 - step
         if truth.success and 1 <= steps_before_end <= horizon:
             reward = reward + bonus if mode == "add" else bonus
@@ -74,24 +84,34 @@ def reference_rewards(
     return out
 
 
-def episode_timeline(env: Any, n_steps: int) -> list[tuple[int, EpisodeTruth]]:
+def episode_timeline(
+    env: Any, n_steps: int, *, resets: Any = (), terminate_on_success: bool = True
+) -> list[tuple[int, EpisodeTruth]]:
     """The episodes that end within ``n_steps`` synchronous vector steps, as ``(step, truth)`` in end order.
 
     Sub-envs restart right after an episode ends (SB3's ``DummyVecEnv``, Gymnasium's ``SAME_STEP``
-    autoreset); episodes that end in the same step are listed in sub-env order.
+    autoreset); episodes that end in the same step are listed in sub-env order. ``resets`` are the
+    step counts after which every sub-env was reset (a ``learn()`` with ``reset_num_timesteps=True``):
+    each running episode is abandoned there (not listed) and every sub-env starts a new episode.
 
     Example:
         >>> [(t, e.env_id, e.episode) for t, e in episode_timeline([TaggedEnv(2, env_id=0), TaggedEnv(3, env_id=1)], 4)]
         [(2, 0, 0), (3, 1, 0), (4, 0, 1)]
+        >>> [(t, e.env_id, e.episode) for t, e in episode_timeline(TaggedEnv(3), 7, resets=[2])]
+        [(5, 0, 1)]
     """
     envs = tagged_envs(env)
     episode = {i: 0 for i in envs}
     taken = {i: 0 for i in envs}
+    reset_at = {int(r) for r in resets}
     out = []
     for step in range(1, n_steps + 1):
+        if step - 1 in reset_at and step > 1:
+            for i in envs:  # env.reset() starts a new episode whatever the old one had done
+                episode[i], taken[i] = episode[i] + 1, 0
         for i in sorted(envs):
             taken[i] += 1
-            truth = episode_truth(envs[i], episode[i])
+            truth = episode_truth(envs[i], episode[i], terminate_on_success=terminate_on_success)
             if taken[i] == truth.length:
                 out.append((step, truth))
                 episode[i], taken[i] = episode[i] + 1, 0
@@ -143,6 +163,8 @@ def reference_bonuses(
     decay: bool = False,
     patience: int = 100,
     decay_episodes: int = 100,
+    resets: Any = (),
+    terminate_on_success: bool = True,
 ) -> tuple[dict[tuple[int, int], float], float]:
     """The bonus each episode gets when it ends, frozen then, and the schedule's value after ``n_steps``.
 
@@ -153,6 +175,7 @@ def reference_bonuses(
     episodes. Episodes ending in the same step all get the
     value from before any of them is counted (``shared=True``: a batch step, SB3's callback), or each
     the value after the ones of lower sub-env index (``shared=False``: one ``push`` per sub-env).
+    Episodes abandoned at ``resets`` (see :func:`episode_timeline`) get nothing and are not counted.
 
     Example:
         >>> bonuses, now = reference_bonuses(TaggedEnv([1, None], max_episode_steps=2), 4, bonus=10.0, window=2)
@@ -161,7 +184,7 @@ def reference_bonuses(
     """
     schedule = _ReferenceSchedule(bonus, window, adaptive, decay, patience, decay_episodes)
     per_episode: dict[tuple[int, int], float] = {}
-    timeline = episode_timeline(env, n_steps)
+    timeline = episode_timeline(env, n_steps, resets=resets, terminate_on_success=terminate_on_success)
     for step in sorted({t for t, _ in timeline}):
         ending = [truth for t, truth in timeline if t == step]
         now = schedule.value()

@@ -40,6 +40,8 @@ class Checked:
         successful: ended episodes that succeeded.
         running: episodes still running (their rewards must be raw).
         bonus_transitions: transitions that should carry the bonus.
+        abandoned: episodes abandoned by a reset before they ended (raw rewards; in an SB3 buffer
+            their last stored row must be a cut, ``dones=1, timeouts=1``).
     """
 
     transitions: int
@@ -48,6 +50,7 @@ class Checked:
     successful: int
     running: int
     bonus_transitions: int
+    abandoned: int = 0
 
 
 @dataclass
@@ -60,6 +63,7 @@ class _Rows:
     steps_to_end: NDArray[np.int64] | None = None
     success: NDArray[np.bool_] | None = None
     stored_steps_to_end_unknown: int | None = None  # the value a buffer uses for "not known yet"
+    cuts: NDArray[np.bool_] | None = None  # an SB3 buffer's dones & timeouts: the row is a time-limit cut
 
 
 def _tags(obs: Any, name: str) -> NDArray[np.int64]:
@@ -143,6 +147,9 @@ def _from_sb3_buffer(buffer: Any, obs_key: str | None) -> _Rows:
     where = [f"buffer[{i // n_envs}, env {i % n_envs}]" for i in range(size * n_envs)]
     ste = getattr(buffer, "steps_to_end", None)
     rows = _Rows(tags, rewards, where)
+    if getattr(buffer, "handle_timeout_termination", True):
+        dones = np.asarray(buffer.dones[:size], dtype=bool).reshape(-1)
+        rows.cuts = dones & np.asarray(buffer.timeouts[:size], dtype=bool).reshape(-1)
     if ste is not None:
         rows.steps_to_end = np.asarray(ste[:size], dtype=np.int64).reshape(-1)
         rows.stored_steps_to_end_unknown = -1
@@ -178,23 +185,33 @@ def _bonus_of(bonus: BonusSpec) -> Callable[[int, int], float]:
     return lambda env_id, episode: float(bonus)
 
 
-def _ended_episodes(tags: NDArray[np.int64], truths: Mapping[tuple[int, int], EpisodeTruth]) -> set[tuple[int, int]]:
+def _ended_episodes(
+    tags: NDArray[np.int64], truths: Mapping[tuple[int, int], EpisodeTruth]
+) -> tuple[set[tuple[int, int]], dict[tuple[int, int], int]]:
+    """The episodes that ended, and those abandoned (by their last stored step)."""
     ended: set[tuple[int, int]] = set()
     last_episode: dict[int, int] = {}
+    last_step: dict[tuple[int, int], int] = {}
     for env_id, episode, step in tags.tolist():
         last_episode[env_id] = max(last_episode.get(env_id, -1), episode)
+        last_step[(env_id, episode)] = max(last_step.get((env_id, episode), -1), step)
         if step == truths[(env_id, episode)].length - 1:
             ended.add((env_id, episode))
-    # A later episode of the same sub-env in storage means this one ended (its final step may be gone).
-    for key in truths:
-        if key[1] < last_episode[key[0]]:
-            ended.add(key)
-    return ended
+    # A later episode of the same sub-env in storage, and this one's final step never stored: a reset
+    # abandoned it (storage keeps the newest steps, so a final step cannot be gone while earlier ones stay).
+    abandoned = {key: last_step[key] for key in truths if key not in ended and key[1] < last_episode[key[0]]}
+    return ended, abandoned
 
 
-def _describe(truth: EpisodeTruth, step: int, ended: bool) -> str:
+def _describe(truth: EpisodeTruth, step: int, ended: bool, abandoned: bool = False) -> str:
     state = ("successful" if truth.success else "failed/truncated") if ended else "still running"
-    return f"(env {truth.env_id}, episode {truth.episode}, step {step} of a {state} episode of {truth.length} steps)"
+    if abandoned:
+        state = "abandoned (reset before its end)"
+    article = "an" if state[0] in "aeiou" else "a"
+    return (
+        f"(env {truth.env_id}, episode {truth.episode}, step {step} of {article} {state} episode of "
+        f"{truth.length} steps)"
+    )
 
 
 def assert_relabelled(
@@ -208,6 +225,7 @@ def assert_relabelled(
     obs_key: str | None = None,
     rtol: float = 1e-5,
     atol: float = 1e-5,
+    terminate_on_success: bool = True,
 ) -> Checked:
     """Check that every stored transition carries the reward R² should have given it.
 
@@ -219,7 +237,13 @@ def assert_relabelled(
         a plain loop (:func:`reference_rewards`): an ended successful episode has R on its final
         step and the bonus on the ``horizon`` steps before it; failed, truncated and still-running
         episodes (final step not stored yet and no later episode of the same sub-env stored) keep
-        the env's raw rewards. Only what is stored is checked, so steps overwritten in a wrapped
+        the env's raw rewards. An episode whose final step was never stored while a later episode
+        of the same sub-env is stored was abandoned by a reset (a second ``learn()``, a resume): its
+        rewards must be raw, and in an SB3 buffer its last stored row must be a cut (``dones=1,
+        timeouts=1``), as must the final row of a truncated episode. With
+        ``terminate_on_success=False`` (the wrapper's) every episode runs to the time limit and is
+        no success, even when it succeeds on the last step: a truncation is never a success
+        (:class:`r2wrap.episodes.EpisodeEnd`). Only what is stored is checked, so steps overwritten in a wrapped
         ring buffer are skipped, and a bonus written into a slot that now holds another episode's
         transition is caught. ``source`` may be a :class:`~r2wrap.transitions.Transitions`, a
         mapping with ``observations`` and ``rewards`` (and optionally ``steps_to_end``,
@@ -234,7 +258,7 @@ def assert_relabelled(
         >>> obs = np.array([[0, 0, 0], [0, 0, 1], [0, 0, 2], [0, 1, 0], [0, 1, 1], [0, 1, 2], [0, 1, 3]])
         >>> rewards = relabel_rewards([0, 0, 100, 0, 0, 0, 0], [True, False], 1, 10.0, lengths=[3, 4])
         >>> assert_relabelled({"observations": obs, "rewards": rewards}, env=env, horizon=1, bonus=10.0)
-        Checked(transitions=7, episodes=2, ended=2, successful=1, running=0, bonus_transitions=1)
+        Checked(transitions=7, episodes=2, ended=2, successful=1, running=0, bonus_transitions=1, abandoned=0)
         >>> assert_relabelled({"observations": obs, "rewards": np.zeros(7)}, env=env, horizon=1, bonus=10.0)
         Traceback (most recent call last):
         ...
@@ -250,6 +274,7 @@ def assert_relabelled(
         mode: "add" (r + b) or "replace" (b).
         obs_key: the key of the tag in dict observations (default "observation", else the first key).
         rtol, atol: tolerances of the comparison (buffers store float32).
+        terminate_on_success: whether the env ends episodes on success (the R² form, the default).
 
     Returns:
         :class:`Checked`, the counts of what was checked.
@@ -275,10 +300,12 @@ def assert_relabelled(
     for env_id, episode, step in rows.tags.tolist():
         if env_id not in envs:
             raise InvalidParameterError(f"a stored transition comes from env_id {env_id}, not among {sorted(envs)}")
-        truth = truths.setdefault((env_id, episode), episode_truth(envs[env_id], episode))
+        truth = truths.setdefault(
+            (env_id, episode), episode_truth(envs[env_id], episode, terminate_on_success=terminate_on_success)
+        )
         if step >= truth.length:
             raise InvalidParameterError(f"a stored transition has step {step}, past the end of {truth}")
-    ended = _ended_episodes(rows.tags, truths)
+    ended, abandoned = _ended_episodes(rows.tags, truths)
     expected_cache: dict[tuple[int, int], list[float]] = {}
     problems: list[str] = []
     wrong_rewards = n_bonus = 0
@@ -289,7 +316,7 @@ def assert_relabelled(
         if key not in expected_cache:
             b = bonus_fn(env_id, episode) if (is_ended and truth.success) else 0.0
             expected_cache[key] = reference_rewards(
-                EpisodeTruth(env_id, episode, truth.length, truth.success and is_ended),
+                EpisodeTruth(env_id, episode, truth.length, truth.success and is_ended, truth.success_step),
                 horizon=int(horizon),
                 bonus=b,
                 success_reward=success_reward,
@@ -298,13 +325,19 @@ def assert_relabelled(
         expected = expected_cache[key][step]
         to_end = truth.length - 1 - step
         n_bonus += int(is_ended and truth.success and 1 <= to_end <= horizon)
+        is_abandoned = key in abandoned
+        said = _describe(truth, step, is_ended, is_abandoned)
         if not np.isclose(rows.rewards[i], expected, rtol=rtol, atol=atol):
             wrong_rewards += 1
             got = rows.rewards[i]
-            problems.append(
-                f"{rows.where[i]} {_describe(truth, step, is_ended)}: reward {got:.6g}, expected {expected:.6g}"
-            )
+            problems.append(f"{rows.where[i]} {said}: reward {got:.6g}, expected {expected:.6g}")
         problems += _metadata_problems(rows, i, truth, step, is_ended, int(horizon))
+        if rows.cuts is not None:
+            must_cut = (is_abandoned and step == abandoned[key]) or (
+                is_ended and not truth.success and step == truth.length - 1 and truth.length == _limit(envs, env_id)
+            )
+            if must_cut and not rows.cuts[i]:
+                problems.append(f"{rows.where[i]} {said}: not stored as a cut (dones=1, timeouts=1)")
     if problems:
         shown = "\n  ".join(problems[:_SHOWN])
         more = f"\n  ... and {len(problems) - _SHOWN} more" if len(problems) > _SHOWN else ""
@@ -317,9 +350,14 @@ def assert_relabelled(
         episodes=len(truths),
         ended=len(ended),
         successful=sum(truths[k].success for k in ended),
-        running=len(truths) - len(ended),
+        running=len(truths) - len(ended) - len(abandoned),
         bonus_transitions=n_bonus,
+        abandoned=len(abandoned),
     )
+
+
+def _limit(envs: Mapping[int, Any], env_id: int) -> int:
+    return int(envs[env_id].max_episode_steps)
 
 
 def _metadata_problems(rows: _Rows, i: int, truth: EpisodeTruth, step: int, ended: bool, horizon: int) -> list[str]:

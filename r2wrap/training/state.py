@@ -29,7 +29,11 @@ from r2wrap.training.rng import ResetSnapshot, global_rng_state, set_global_rng_
 
 require("stable_baselines3")
 
+from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
 from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr  # noqa: E402
+from stable_baselines3.her.her_replay_buffer import HerReplayBuffer  # noqa: E402
+
+from r2wrap.sb3.boundaries import abandon_episodes  # noqa: E402
 
 __all__ = ["find_schedules", "load_state", "save_state"]
 
@@ -181,6 +185,7 @@ def _reset_env(model: Any, state: dict[str, Any]) -> None:
         model._last_obs = obs
         model._last_episode_starts = np.ones((venv.num_envs,), dtype=bool)
         buf: Any = getattr(model, "replay_buffer", None)
-        if hasattr(buf, "episode_start") and hasattr(buf, "rows_written"):
-            # the interrupted episode ends here unfinished: R² must not join it to the next one
-            buf.episode_start[:] = buf.rows_written
+        if isinstance(buf, ReplayBuffer) and not isinstance(buf, HerReplayBuffer):
+            # the interrupted episode is abandoned (EpisodeEnd.ABANDONED): its last row becomes a cut,
+            # so no R² bonus, return-to-go or n-step sum joins it to the next one, in every buffer
+            abandon_episodes(buf)
