@@ -182,7 +182,8 @@ def _loop(
                 s.update(state="finished", final_success_rate=result.get("final_success_rate"), error=None)
                 outcome.done.append(spec.name)
                 rate = result.get("final_success_rate")
-                display.write(f"done    {spec.name}  success {rate:.2f}  ({result.get('seconds', 0):.0f} s)")
+                shown = f"{rate:.2f}" if isinstance(rate, int | float) else "?"
+                display.write(f"done    {spec.name}  success {shown}  ({result.get('seconds', 0):.0f} s)")
             elif result.get("retry", True) and s["attempts"] < ATTEMPTS:
                 s.update(state="queued", error=result["error"])
                 pending.insert(0, spec)
