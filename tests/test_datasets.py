@@ -255,7 +255,8 @@ def test_verify_catches_false_success_claim(r2_minari_path: Path) -> None:
 
 def test_shipped_files_are_small() -> None:
     sizes = [p.stat().st_size for p in REPO_DATASETS.rglob("*") if p.is_file()]
-    assert max(sizes) < 20e6 and sum(sizes) < 20e6
+    # eight datasets: four Meta-World (12.7 MB) and four PyBullet (9.6 MB, mostly HDF5 index for 100 episodes)
+    assert max(sizes) < 20e6 and sum(sizes) < 30e6
     sums = (REPO_DATASETS / "SHA256SUMS").read_text().splitlines()
     assert len(sums) == 2 * len(SHIPPED)
     assert json.loads((REPO_DATASETS / REACH / "data" / "metadata.json").read_text())["episode_limit"] == 150

@@ -45,6 +45,7 @@ INFO_KEYS: tuple[str, ...] = ("success", "env_reward")
 _REQUIREMENTS: dict[str, tuple[str, ...]] = {
     "metaworld": ("r2wrap", "metaworld", "mujoco", "gymnasium", "minari", "numpy", "h5py"),
     "robotics": ("r2wrap", "gymnasium-robotics", "mujoco", "gymnasium", "minari", "numpy", "h5py"),
+    "pybullet": ("r2wrap", "pybullet", "gymnasium", "minari", "numpy", "h5py"),
 }
 
 
@@ -325,6 +326,14 @@ def _provenance(task: str, env: Any, n: int, facts: dict[str, Any]) -> tuple[str
     expert = for_task(task)
     plan = getattr(expert, "plan", expert)
     algorithm = f"{plan.__module__}.{getattr(plan, '__qualname__', type(plan).__name__)}"
+    if task.startswith("pybullet/"):
+        description = (
+            f"PyBullet {importlib_metadata.version('pybullet')} {task.removeprefix('pybullet/')} (a Franka Panda; "
+            f"r2wrap's rebuild of the RLBench task) in R² form (sparse reward {env.success_reward:g} on success, "
+            f"the episode ends on success, {limit}-step limit, objects placed anew every episode), recorded from "
+            f"r2wrap's waypoint expert {algorithm}{noise_txt}, actions clipped to [-1, 1]. {kept_txt}"
+        )
+        return description, algorithm
     try:
         version = importlib_metadata.version("gymnasium-robotics")
     except importlib_metadata.PackageNotFoundError:

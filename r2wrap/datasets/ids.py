@@ -16,6 +16,10 @@ SHIPPED: tuple[str, ...] = (
     "r2wrap/metaworld-button-press-v3/expert-v0",
     "r2wrap/metaworld-drawer-close-v3/expert-v0",
     "r2wrap/metaworld-sweep-into-v3/expert-v0",
+    "r2wrap/pybullet-reach-target-v0/expert-v0",
+    "r2wrap/pybullet-push-button-v0/expert-v0",
+    "r2wrap/pybullet-flip-switch-v0/expert-v0",
+    "r2wrap/pybullet-slide-block-v0/expert-v0",
 )
 
 _ID_RE = re.compile(
