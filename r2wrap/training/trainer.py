@@ -235,7 +235,8 @@ def train(config: TrainConfig, *, resume: bool = False, echo: Callable[[str], No
     reg = _registry()
     if config.method not in reg.METHODS:
         raise InvalidParameterError(f"unknown method {config.method!r}; valid: {', '.join(reg.METHODS)}")
-    make = env_maker(config.task, config.env_options)
+    resolved = {**reg.defaults(config.method), **config.hyper}
+    make = env_maker(config.task, config.env_options, {k: resolved.get(k) for k in ("gamma", "horizon")})
     run_path = Path(config.run_dir) if config.run_dir else default_run_dir(config.task, config.method, config.seed)
     run = RunFolder(run_path)
     checkpoint: Path | None = None
