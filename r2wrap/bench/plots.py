@@ -182,7 +182,10 @@ def plot_figure2(
         ax.set_xlabel(label)
         ax.set_ylabel("env steps to reach it (mean ± std, seeds)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, "no finished run yet", ha="center", va="center", transform=ax.transAxes)
     fig.suptitle(
         "steps to a success threshold; hollow: some seeds never reached it (counted at the budget)", fontsize=9
     )
