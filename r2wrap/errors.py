@@ -14,6 +14,7 @@ __all__ = [
     "MissingSuccessSignalError",
     "NoDemonstrationsError",
     "R2Error",
+    "ScheduleConflictError",
     "SpaceMismatchError",
     "UndiscountedBoundWarning",
 ]
@@ -36,6 +37,10 @@ class MissingSuccessSignalError(R2Error, KeyError):
 
     def __str__(self) -> str:  # KeyError would otherwise quote the whole message
         return str(self.args[0]) if self.args else ""
+
+
+class ScheduleConflictError(InvalidParameterError):
+    """New schedule settings for a model that already carries an R² schedule (after a learn or a load)."""
 
 
 class SpaceMismatchError(InvalidParameterError):

@@ -22,6 +22,18 @@ SUCCESS_KEYS: tuple[str, ...] = ("success", "is_success")
 SuccessFn = Callable[[Any, SupportsFloat, bool, bool, dict[str, Any]], bool]
 
 
+class _Private:
+    """The default of ``schedule``: the wrapper keeps a private schedule (distinct from an explicit None)."""
+
+    def __repr__(self) -> str:
+        return "PRIVATE"
+
+
+#: ``schedule``'s default: a private schedule. An explicit ``schedule=None`` is refused, as it is most
+#: likely a learner's schedule that does not exist yet.
+PRIVATE: Any = _Private()
+
+
 class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Sparse reward R on the success step, 0 otherwise; the episode ends on success.
 
@@ -70,11 +82,13 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         gamma: the learner's discount, for the bound (None: the undiscounted bound R/L, with an
             :class:`~r2wrap.errors.UndiscountedBoundWarning` at the first report, when neither
             ``bonus`` nor ``schedule`` is given).
-        schedule: a schedule owned by the learner, read only.
+        schedule: a schedule owned by the learner, read only (default: a private schedule; an
+            explicit None is refused).
         mode: "add" or "replace".
 
     Raises:
-        InvalidParameterError: R ≤ 0, L < 1, b < 0, γ outside (0, 1], an unknown mode.
+        InvalidParameterError: R ≤ 0, L < 1, b < 0, γ outside (0, 1], an unknown mode,
+            ``schedule=None`` passed explicitly.
         BonusAboveBoundError: b above eq. (1).
         MissingSuccessSignalError: on the first step, when no success signal is found.
     """
@@ -91,7 +105,7 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         horizon: int = 5,
         bonus: float | None = None,
         gamma: float | None = None,
-        schedule: BonusSchedule | None = None,
+        schedule: BonusSchedule = PRIVATE,
         mode: Mode = "add",
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
@@ -114,13 +128,22 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         self.success_key, self.success_fn = success_key, success_fn
         self.terminate_on_success, self.keep_env_reward = bool(terminate_on_success), bool(keep_env_reward)
         self.gamma = validate_gamma(gamma)
-        self.owns_schedule = schedule is None
+        if schedule is None:
+            raise InvalidParameterError(
+                "`schedule` is None: pass the learner's schedule (R2Callback(...).schedule, R2ReplayBuffer's "
+                "`.schedule` or EpisodeRelabeler's `.schedule` exist once built), or leave `schedule` out for a "
+                "private one"
+            )
+        if schedule is not PRIVATE and not isinstance(schedule, BonusSchedule):
+            raise InvalidParameterError(f"`schedule` should be an r2wrap.BonusSchedule. Received {schedule!r}")
+        shared: BonusSchedule | None = None if schedule is PRIVATE else schedule
+        self.owns_schedule = shared is None
         # Without gamma the private schedule's default bonus is the undiscounted bound; say so when
         # it is first reported (an env built only to be stepped by a learner never reports it).
-        self._warn_undiscounted = schedule is None and bonus is None and gamma is None
+        self._warn_undiscounted = shared is None and bonus is None and gamma is None
         if self._warn_undiscounted:
             bonus = max_bonus(self.success_reward, self.horizon)
-        self.schedule = make_schedule(schedule, bonus, self.horizon, self.success_reward, gamma)
+        self.schedule = make_schedule(shared, bonus, self.horizon, self.success_reward, gamma)
         self._rewards: list[float] = []
 
     def _success(self, obs: Any, reward: SupportsFloat, term: bool, trunc: bool, info: dict[str, Any]) -> bool:

@@ -11,9 +11,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
-from r2wrap.bound import validate_bonus, validate_horizon, validate_success_reward
+from r2wrap.bound import check_bonus, max_bonus, validate_bonus, validate_horizon, validate_success_reward
 from r2wrap.episodes import make_schedule
-from r2wrap.errors import InvalidParameterError
+from r2wrap.errors import InvalidParameterError, ScheduleConflictError
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.sb3._success import step_end
 from r2wrap.sb3.boundaries import abandon_episodes, broken_episodes, running_episodes
@@ -24,6 +24,12 @@ __all__ = ["R2Callback"]
 
 #: The attribute of the model that carries the schedule, so ``model.save`` keeps it.
 MODEL_ATTR = "r2_schedule"
+#: The settings of a schedule (the rest of its state is counters).
+SETTINGS = ("bonus", "window", "adaptive", "decay", "patience", "decay_episodes", "min_improvement")
+
+
+def _settings(schedule: BonusSchedule) -> dict[str, Any]:
+    return {k: getattr(schedule, k) for k in SETTINGS}
 
 
 class R2Callback(BaseCallback):
@@ -45,9 +51,20 @@ class R2Callback(BaseCallback):
 
         All episodes that end in the same env step get the same bonus, ``schedule.value`` before any
         of them is recorded; then each outcome is recorded, so ζ counts the episodes of all sub-envs.
-        The schedule is stored on the model (``model.r2_schedule``), so ``model.save`` keeps it and a
-        new ``R2Callback`` on the loaded model continues it. Logs ``r2/bonus``, ``r2/success_rate``
-        and ``r2/relabelled_episodes``.
+        Logs ``r2/bonus``, ``r2/success_rate`` and ``r2/relabelled_episodes``.
+
+        **The schedule exists from construction** (``callback.schedule``), so the wrappers can share
+        it: ``RewardRelabelWrapper(env, schedule=callback.schedule)``. Its bonus, when not given,
+        is the largest eq. (1) allows for the env's R and the model's γ: it is 0 until ``learn()``
+        starts and sets it. The callback keeps this one object for its whole life.
+
+        **A model that already has a schedule.** The schedule is stored on the model
+        (``model.r2_schedule``), so ``model.save`` keeps it. A new ``R2Callback`` on a model that has
+        one (after a ``learn`` or a ``load``) continues it: the model's state is loaded into the
+        callback's own schedule. If the callback was given settings (``bonus``, ``schedule=``,
+        ``window``, ``adaptive``, ``decay``, ...) that differ from the model's schedule, it raises
+        :class:`~r2wrap.errors.ScheduleConflictError` rather than ignore them; ``del
+        model.r2_schedule`` first to start a new schedule.
 
         With ``HerReplayBuffer`` the bonus goes to the stored (real) transitions; HER's virtual
         transitions get their reward from ``compute_reward`` at sample time and no bonus.
@@ -75,6 +92,8 @@ class R2Callback(BaseCallback):
 
     Raises:
         InvalidParameterError: on an on-policy algorithm, with an R² replay buffer, or bad L/b/mode.
+        ScheduleConflictError: at ``learn()``, settings that differ from the model's schedule.
+        BonusAboveBoundError: at ``learn()``, ``bonus`` above eq. (1) for the env's R and the model's γ.
     """
 
     def __init__(
@@ -93,11 +112,25 @@ class R2Callback(BaseCallback):
         self.mode = validate_mode(mode)
         self._bonus = None if bonus is None else validate_bonus(bonus)
         self._success_reward = None if success_reward is None else validate_success_reward(success_reward)
-        self._schedule_kwargs = dict(schedule_kwargs, allow_above_bound=allow_above_bound)
+        self._allow_above_bound = bool(allow_above_bound)
         if schedule is not None:
-            make_schedule(schedule, bonus, self.horizon, 100.0, None, **schedule_kwargs)  # validates the mix
+            make_schedule(schedule, bonus, self.horizon, 100.0, 1.0, **schedule_kwargs)  # validates the mix
         self._given_schedule = schedule
-        self.schedule: BonusSchedule | None = schedule
+        # the settings asked for (compared with a schedule the model already has)
+        self._asked = {**schedule_kwargs, **({} if bonus is None else {"bonus": self._bonus})}
+        # Built now, so wrappers can share it; a default bonus is set when learn() knows R and gamma.
+        try:
+            self.schedule: BonusSchedule = (
+                schedule
+                if schedule is not None
+                else BonusSchedule(0.0 if self._bonus is None else self._bonus, **schedule_kwargs)
+            )
+        except TypeError as exc:
+            raise InvalidParameterError(
+                f"unknown R2Callback option: {exc}; schedule options are {', '.join(SETTINGS[1:])}"
+            ) from None
+        self._bonus_pending = schedule is None and self._bonus is None
+        self._bound_checked = schedule is not None
         self.relabelled_episodes = 0
 
     def _init_callback(self) -> None:
@@ -113,12 +146,7 @@ class R2Callback(BaseCallback):
                 "itself; use either it or R2Callback, not both"
             )
         self.buffer = model.replay_buffer
-        if self.schedule is None:
-            self.schedule = getattr(model, MODEL_ATTR, None)
-        if self.schedule is None:
-            r = self._success_reward if self._success_reward is not None else self._env_success_reward()
-            self.schedule = make_schedule(None, self._bonus, self.horizon, r, model.gamma, **self._schedule_kwargs)
-        setattr(model, MODEL_ATTR, self.schedule)
+        self._take_schedule(model)
         n = self.training_env.num_envs
         if len(getattr(self, "_rows", ())) != n:
             self._rows: list[deque[int]] = [deque(maxlen=self.horizon + 1) for _ in range(n)]
@@ -127,6 +155,37 @@ class R2Callback(BaseCallback):
         # A learn() that reset the envs abandoned them: cut them in the buffer, forget their rows.
         for e in self._abandoned(model).tolist():
             self._rows[e].clear()
+
+    def _take_schedule(self, model: OffPolicyAlgorithm) -> None:
+        """Continue the model's schedule in ours, or set our default bonus; put ours on the model."""
+        existing = getattr(model, MODEL_ATTR, None)
+        if isinstance(existing, BonusSchedule) and existing is not self.schedule:
+            self._check_same(existing)
+            self.schedule.load_state_dict(existing.state_dict())
+            self._bonus_pending, self._bound_checked = False, True
+        r = self._success_reward if self._success_reward is not None else self._env_success_reward()
+        if self._bonus_pending:
+            self.schedule.bonus = max_bonus(r, self.horizon, model.gamma)
+            self._bonus_pending, self._bound_checked = False, True
+        elif not self._bound_checked:
+            check_bonus(self.schedule.bonus, r, self.horizon, model.gamma, allow_above_bound=self._allow_above_bound)
+            self._bound_checked = True
+        setattr(model, MODEL_ATTR, self.schedule)
+
+    def _check_same(self, existing: BonusSchedule) -> None:
+        theirs = _settings(existing)
+        if self._given_schedule is not None:
+            asked, how = _settings(self._given_schedule), "schedule="
+        else:
+            asked, how = self._asked, "settings"
+        differ = {k: v for k, v in asked.items() if k in theirs and not np.isclose(float(v), float(theirs[k]))}
+        if differ:
+            listed = ", ".join(f"{k}={v!r} (the model's: {theirs[k]!r})" for k, v in differ.items())
+            raise ScheduleConflictError(
+                f"the model already has an R² schedule (model.{MODEL_ATTR}, from an earlier learn() or a load) "
+                f"and this R2Callback's {how} differ: {listed}. Pass no schedule settings (or the same) to "
+                f"continue it, or `del model.{MODEL_ATTR}` to start a new schedule"
+            )
 
     def _abandoned(self, model: OffPolicyAlgorithm) -> np.ndarray:
         """The running episodes this learn() abandoned, cut in the buffer (EpisodeEnd.ABANDONED)."""
@@ -164,7 +223,6 @@ class R2Callback(BaseCallback):
         return True
 
     def _relabel(self, ended: list[int], infos: list[dict[str, Any]]) -> None:
-        assert self.schedule is not None  # set in _init_callback
         bonus = self.schedule.value  # one value for every episode that ends in this step
         outcomes = [step_end(infos[e], e) for e in ended]  # a time-limit step is never a success
         for e, end in zip(ended, outcomes, strict=True):
