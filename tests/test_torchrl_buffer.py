@@ -363,3 +363,37 @@ def test_not_a_tensordict_and_empty_buffer() -> None:
         rb.extend({"next": 1})  # type: ignore[arg-type]
     with pytest.raises(InvalidParameterError, match="holds no transitions yet"):
         rb.sample(4)
+
+
+def test_split_trajs_padding_is_dropped() -> None:
+    from torchrl.collectors.utils import split_trajectories
+
+    streams = make_streams([[(3, "success"), (4, "fail")], [(2, "fail"), (5, "success")]])
+    td = split_trajectories(batch(streams, 0, 7, traj=True))  # [n_trajs, max_len], zero-padded, with a mask
+    assert not td["collector", "mask"].all()
+    rb = fixed()
+    rb.extend(td)
+    assert len(rb) == 14
+    check(rb, streams, 7)
+
+
+# -- save and resume ---------------------------------------------------------------------------
+def test_state_dict_and_dumps_resume_a_split_episode(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    streams = make_streams([[(5, "success"), (4, "success")], [(6, "success"), (3, "fail")]])
+    whole = fixed(capacity=16)
+    for a, b in ((0, 3), (3, 9)):
+        whole.extend(batch(streams, a, b))
+    first = fixed(capacity=16)
+    first.extend(batch(streams, 0, 3))  # both envs mid-episode
+    first.dumps(tmp_path / "rb")
+    by_state, by_disk = fixed(capacity=16), fixed(capacity=16)
+    by_state.load_state_dict(first.state_dict())
+    by_disk.loads(tmp_path / "rb")
+    for resumed in (by_state, by_disk):
+        resumed.extend(batch(streams, 3, 9))
+        assert stored(resumed) == stored(whole)
+        assert resumed.schedule.state_dict() == whole.schedule.state_dict()
+    with pytest.raises(InvalidParameterError, match="capacity is 16; this one's is 7"):
+        fixed(capacity=7).load_state_dict(first.state_dict())
+    with pytest.raises(InvalidParameterError, match="was not written by R2ReplayBuffer.dumps"):
+        fixed().loads(tmp_path / "nothing")

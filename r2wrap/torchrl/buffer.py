@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,8 @@ STEPS_KEY = ("r2", "steps_to_end")
 DEMO_KEY = ("r2", "is_demo")
 #: Written into each sampled batch: the reward before the bonus.
 RAW_REWARD_KEY = ("r2", "raw_reward")
+#: The validity mask of a collector built with ``split_trajs=True``.
+MASK_KEY = ("collector", "mask")
 
 
 class R2Bonus(Transform):
@@ -188,6 +191,8 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
             raise InvalidParameterError(
                 f"`tensordicts` should be a TensorDict (collector output). Received {type(tensordicts).__name__}"
             )
+        if MASK_KEY in tensordicts.keys(True, True):  # split_trajs=True pads trajectories: drop the padding
+            tensordicts = tensordicts[tensordicts.get(MASK_KEY)]
         steps = read_steps(tensordicts, self.success_key)  # validates before anything is written
         flat = tensordicts.reshape(-1) if tensordicts.batch_dims != 1 else tensordicts.copy()
         reward = flat.get(REWARD_KEY)
@@ -274,6 +279,67 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         """Empty the online storage and its bookkeeping (demonstrations and the schedule stay)."""
         super().empty(empty_write_count)
         self._reset_bookkeeping()
+
+    # -- saving --------------------------------------------------------------------------------
+    def _r2_state(self) -> dict[str, Any]:
+        return {
+            "schedule": self.schedule.state_dict(),
+            "stamp": torch.from_numpy(self._stamp.copy()),
+            "writes": self.writes,
+            "tails": {k: list(v) for k, v in self._tails.items()},
+            "last_seen": dict(self._last_seen),
+            "relabelled_episodes": self.relabelled_episodes,
+            "finished_episodes": self.finished_episodes,
+            "demos": self._demos,
+        }
+
+    def _load_r2_state(self, state: Any) -> None:
+        if not isinstance(state, dict) or "stamp" not in state:
+            raise InvalidParameterError("the saved state holds no R2ReplayBuffer bookkeeping (key '_r2')")
+        if int(state["stamp"].numel()) != self.capacity:
+            raise InvalidParameterError(
+                f"the saved buffer's capacity is {int(state['stamp'].numel())}; this one's is {self.capacity}"
+            )
+        self.schedule.load_state_dict(state["schedule"])  # in place: R2Bonus reads this same object
+        self._stamp = state["stamp"].numpy().astype(np.int64).copy()
+        self.writes = int(state["writes"])
+        self._tails = {k: [(int(r), int(c)) for r, c in v] for k, v in state["tails"].items()}
+        self._last_seen = {k: int(v) for k, v in state["last_seen"].items()}
+        self.relabelled_episodes = int(state["relabelled_episodes"])
+        self.finished_episodes = int(state["finished_episodes"])
+        self._demos = state["demos"]
+
+    def state_dict(self) -> dict[str, Any]:
+        """TorchRL's state plus the R² bookkeeping: the schedule, running episodes and demonstrations."""
+        out = super().state_dict()
+        out["_r2"] = self._r2_state()
+        return out
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Restore a state written by :meth:`state_dict`; a resumed buffer goes on exactly where it stopped.
+
+        Raises:
+            InvalidParameterError: no R² bookkeeping in the state, or another capacity.
+        """
+        self._load_r2_state(state_dict.get("_r2"))
+        super().load_state_dict(state_dict)
+
+    def dumps(self, path: Any) -> None:
+        """TorchRL's ``dumps`` (storage, sampler, writer), plus ``r2_state.pt`` with the R² bookkeeping."""
+        super().dumps(path)
+        torch.save(self._r2_state(), Path(path).absolute() / "r2_state.pt")
+
+    def loads(self, path: Any) -> None:
+        """Load what :meth:`dumps` wrote.
+
+        Raises:
+            InvalidParameterError: ``r2_state.pt`` is missing (not saved by an R2ReplayBuffer) or another capacity.
+        """
+        file = Path(path).absolute() / "r2_state.pt"
+        if not file.is_file():
+            raise InvalidParameterError(f"{file} is missing: `path` was not written by R2ReplayBuffer.dumps")
+        self._load_r2_state(torch.load(file, weights_only=False))  # the user's own file
+        super().loads(path)
 
     # -- reading -------------------------------------------------------------------------------
     def labelled_rewards(self, *, demos: bool = False) -> torch.Tensor:
