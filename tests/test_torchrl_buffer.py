@@ -231,6 +231,8 @@ def test_step_count_back_to_zero_abandons_the_running_episode() -> None:
     rb = fixed(horizon=5)
     rb.extend(td)
     assert rb.labelled_rewards().tolist() == [0, 0, 0, 10, 100]
+    assert (rb.abandoned_episodes, rb.finished_episodes) == (1, 1)  # ζ does not count the abandoned one
+    assert rb.schedule.state_dict()["recent"] == [True]
     rb2 = fixed(horizon=5)
     rb2.extend(td[:3])
     rb2.abandon_running_episodes()  # the same without a step count, by hand

@@ -10,6 +10,7 @@ import torch
 from numpy.typing import NDArray
 from tensordict import TensorDictBase, unravel_key
 
+from r2wrap.episodes import EpisodeEnd, episode_end
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 
 __all__ = ["SUCCESS_KEYS", "TRAJ_KEY", "Steps", "read_steps", "validate_key"]
@@ -43,8 +44,10 @@ class Steps:
 
     Attributes:
         reward: (N,) the rewards as the env gave them.
-        done: (N,) the step ended an episode (termination or truncation).
-        success: (N,) the step ended the episode in success: terminated with the success flag set.
+        terminated: (N,) the step terminated its episode.
+        truncated: (N,) the step cut its episode without terminating it (a time limit, or a done
+            that is not a termination).
+        flag: (N,) the success key's value on the step.
         stream: (N,) the trajectory each step continues: a collector's trajectory id, else the env index.
         by_traj: whether ``stream`` holds trajectory ids (else env indices).
         time: (N,) the step's time index within the batch, to order episodes that end in one batch.
@@ -52,12 +55,22 @@ class Steps:
     """
 
     reward: NDArray[np.float64]
-    done: NDArray[np.bool_]
-    success: NDArray[np.bool_]
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    flag: NDArray[np.bool_]
     stream: NDArray[np.int64]
     by_traj: bool
     time: NDArray[np.int64]
     fresh: NDArray[np.bool_] | None
+
+    @property
+    def done(self) -> NDArray[np.bool_]:
+        """(N,) the step ended its episode."""
+        return self.terminated | self.truncated
+
+    def end(self, p: int) -> EpisodeEnd | None:
+        """How step ``p`` ends its episode (:func:`r2wrap.episodes.episode_end`), None if it goes on."""
+        return episode_end(bool(self.terminated[p]), bool(self.truncated[p]), bool(self.flag[p]))
 
 
 def _flat(td: TensorDictBase, key: Any, dtype: Any) -> NDArray[Any]:
@@ -84,7 +97,7 @@ def _success_key(td: TensorDictBase, success_key: Any | None) -> Any:
 
 
 def _dones(td: TensorDictBase) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(done, terminated) per step; without a terminated key, a done that is not a truncation terminates."""
+    """(terminated, truncated) per step; without a terminated key, a done that is not a truncation terminates."""
     keys = set(td.keys(True, True))
     if not keys & {DONE_KEY, TERMINATED_KEY, TRUNCATED_KEY}:
         raise InvalidParameterError(
@@ -94,7 +107,7 @@ def _dones(td: TensorDictBase) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     trunc = _flat(td, TRUNCATED_KEY, bool) if TRUNCATED_KEY in keys else np.zeros(n, bool)
     done = (_flat(td, DONE_KEY, bool) if DONE_KEY in keys else np.zeros(n, bool)) | trunc
     term = _flat(td, TERMINATED_KEY, bool) if TERMINATED_KEY in keys else done & ~trunc
-    return done | term, term
+    return term, (done | trunc) & ~term
 
 
 def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
@@ -126,7 +139,7 @@ def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
             f"{REWARD_KEY!r} should be finite; flat index {int(bad[0])} holds {reward[bad[0]]} "
             f"({bad.size} non-finite in all); nothing was written"
         )
-    done, term = _dones(td)
+    term, trunc = _dones(td)
     flag = _flat(td, _success_key(td, success_key), bool)
     shape = tuple(td.batch_size)
     n = reward.size
@@ -142,7 +155,7 @@ def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
             "pass [T] or [n_envs, T], or collector output"
         )
     fresh = _flat(td, "step_count", np.int64) == 0 if "step_count" in keys else None
-    return Steps(reward, done, flag & term, stream, by_traj, time, fresh)
+    return Steps(reward, term, trunc, flag, stream, by_traj, time, fresh)
 
 
 def as_tensor_like(values: NDArray[Any], like: torch.Tensor) -> torch.Tensor:

@@ -12,7 +12,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.transforms import Transform
 
 from r2wrap.bound import validate_gamma, validate_horizon
-from r2wrap.episodes import make_schedule
+from r2wrap.episodes import EpisodeEnd, make_schedule
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.schedule import BonusSchedule
@@ -77,14 +77,17 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
     Note:
         ``extend`` takes collector output as it comes — ``[n_envs, T]``, or any layout with
         ``("collector", "traj_ids")`` — and episodes that run across several ``extend`` calls. Each
-        stored transition keeps ``("r2", "steps_to_end")``: when an episode terminates in success
-        (the success key on its terminating step; a truncation never counts), its final L+1 stored
+        stored transition keeps ``("r2", "steps_to_end")``: when an episode ends in success (read
+        as :func:`r2wrap.episodes.episode_end` says: terminated with the success key set; a step
+        that is only truncated never is a success, whatever its flag), its final L+1 stored
         steps get their distance to the success step (0 on it), every other transition -1. The
         reward stays the env's in storage; :class:`R2Bonus`, the first of the buffer's transforms,
         adds the schedule's value *at sample time*, so the decay reaches every stored transition
         with no rewrite. Failed, truncated and running episodes are untouched; steps the ring storage
         overwrote before their episode ended are skipped, never mislabelled; a trajectory that stops
-        without a done (a new collector, a ``step_count`` back to 0) is abandoned, never relabelled.
+        without a done (a new collector, a ``step_count`` back to 0) is ``EpisodeEnd.ABANDONED``:
+        never relabelled, not counted in ζ (each row keeps its own next observation, so a TD target
+        bootstraps there as at a time limit).
         The buffer owns the one :class:`~r2wrap.BonusSchedule`: ζ counts every env's finished
         episodes (truncations as failures), in the order they end.
 
@@ -169,8 +172,9 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         # The running episode of each stream: its last L+1 steps as (row, count) and the last count seen.
         self._tails: dict[tuple[str, int], list[tuple[int, int]]] = {}
         self._last_seen: dict[tuple[str, int], int] = {}
-        self.relabelled_episodes = 0
-        self.finished_episodes = 0
+        self.relabelled_episodes = 0  # episodes that ended in success (their stored steps marked)
+        self.finished_episodes = 0  # episodes ζ recorded: successes, failures, time-limit cuts
+        self.abandoned_episodes = 0  # trajectories that stopped without a done (seen by step_count)
 
     # -- writing online data -------------------------------------------------------------------
     def add(self, data: TensorDictBase) -> int:  # type: ignore[override]
@@ -214,8 +218,9 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
     def _relabel(self, steps: Steps, rows: np.ndarray, counts: np.ndarray) -> None:
         """Close the episodes this batch ends: record them in ζ, mark the successes' last L+1 steps."""
         keep = self.horizon + 1
-        ended: list[tuple[int, int, bool, list[tuple[int, int]]]] = []  # (time, order, success, tail)
+        ended: list[tuple[int, int, EpisodeEnd, list[tuple[int, int]]]] = []  # (time, order, end, tail)
         kind = "traj" if steps.by_traj else "env"
+        done = steps.done
         ids, first = np.unique(steps.stream, return_index=True)
         for order, sid in enumerate(ids[np.argsort(first)].tolist()):
             key = (kind, int(sid))
@@ -225,12 +230,15 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
             for j in range(pos.size):
                 p = int(pos[j])
                 if steps.fresh is not None and steps.fresh[p] and (j > start or tail):
-                    tail, start = [], j  # a new episode began without a done: the one before is abandoned
-                if not steps.done[p]:
+                    # a new episode began without a done: the one before is abandoned
+                    ended.append((int(steps.time[p]), order, EpisodeEnd.ABANDONED, []))
+                    tail, start = [], j
+                end = steps.end(p) if done[p] else None
+                if end is None:
                     continue
                 seg = pos[max(start, j + 1 - keep) : j + 1]
                 tail = (tail + list(zip(rows[seg].tolist(), counts[seg].tolist(), strict=True)))[-keep:]
-                ended.append((int(steps.time[p]), order, bool(steps.success[p]), tail))
+                ended.append((int(steps.time[p]), order, end, tail))
                 tail, start = [], j + 1
             seg = pos[max(start, pos.size - keep) :]
             tail = (tail + list(zip(rows[seg].tolist(), counts[seg].tolist(), strict=True)))[-keep:]
@@ -242,10 +250,13 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         ended.sort(key=lambda e: (e[0], e[1]))
         mark_rows: list[int] = []
         mark_steps: list[int] = []
-        for _, _, success, tail in ended:
-            self.schedule.record(success)
+        for _, _, end, tail in ended:
+            if not end.recorded:
+                self.abandoned_episodes += 1
+                continue
+            self.schedule.record(end.success)
             self.finished_episodes += 1
-            if not success:
+            if not end.success:
                 continue
             self.relabelled_episodes += 1
             for dist, (row, count) in enumerate(reversed(tail)):
@@ -290,6 +301,7 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
             "last_seen": dict(self._last_seen),
             "relabelled_episodes": self.relabelled_episodes,
             "finished_episodes": self.finished_episodes,
+            "abandoned_episodes": self.abandoned_episodes,
             "demos": self._demos,
         }
 
@@ -307,6 +319,7 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         self._last_seen = {k: int(v) for k, v in state["last_seen"].items()}
         self.relabelled_episodes = int(state["relabelled_episodes"])
         self.finished_episodes = int(state["finished_episodes"])
+        self.abandoned_episodes = int(state.get("abandoned_episodes", 0))
         self._demos = state["demos"]
 
     def state_dict(self) -> dict[str, Any]:
