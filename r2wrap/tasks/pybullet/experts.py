@@ -33,12 +33,19 @@ def _toward(ee: Vec, goal: Vec, speed: float = 1.0) -> Vec:
 
 
 def _via(ee: Vec, goal: Vec, clearance: float, tolerance: float = 0.01) -> Vec:
-    """Go to ``goal`` from above: rise to ``clearance``, move over it, then descend."""
-    if np.linalg.norm(ee[:2] - goal[:2]) > tolerance:
-        if ee[2] < clearance - 0.01:
-            return _toward(ee, np.array([ee[0], ee[1], clearance]))
-        return _toward(ee, np.array([goal[0], goal[1], clearance]))
-    return _toward(ee, goal)
+    """Go to ``goal`` from above: rise to ``clearance``, move over it, then descend.
+
+    Low down, a small sideways error (up to 3 ``tolerance``) is corrected at the current height
+    instead of by rising again, which would loop: descending drifts sideways a little.
+    """
+    err = float(np.linalg.norm(ee[:2] - goal[:2]))
+    if err <= tolerance:
+        return _toward(ee, goal)
+    if ee[2] < clearance - 0.01:
+        if err <= 3 * tolerance:
+            return _toward(ee, np.array([goal[0], goal[1], ee[2]]))
+        return _toward(ee, np.array([ee[0], ee[1], clearance]))
+    return _toward(ee, np.array([goal[0], goal[1], clearance]))
 
 
 def reach_target(obs: Vec) -> Vec:
