@@ -99,3 +99,16 @@ def test_as_records_refuses_ragged_keys() -> None:
         as_records({"a": np.zeros((3, 2)), "b": np.zeros((2, 1))})
     plain = np.zeros((4, 2))
     assert as_records(plain) is plain
+
+
+def test_cli_build_show_verify(r2_minari_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from r2wrap.cli.main import main
+
+    assert main(["datasets", "build", "robotics/FetchReach-v4", "--episodes", "2", "--no-progress"]) == 0
+    assert f"wrote {REACH}" in capsys.readouterr().out
+    assert main(["datasets", "show", REACH]) == 0
+    shown = capsys.readouterr().out
+    assert "Dict('achieved_goal': Box(-inf, inf, (3,), float64)" in shown and "gymnasium-robotics==" in shown
+    assert main(["datasets", "verify", REACH]) == 0
+    verified = capsys.readouterr().out
+    assert "ok    content sha256" in verified and "ok    spaces" in verified and f"{REACH}: verified" in verified
