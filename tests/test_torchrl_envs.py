@@ -116,3 +116,21 @@ def test_parallel_env_collector(tmp_path) -> None:  # type: ignore[no-untyped-de
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "episodes 4 (2, 20)" in out.stdout
+
+
+def test_import_r2wrap_does_not_import_torchrl() -> None:
+    code = "import sys, r2wrap; print('torchrl' in sys.modules, 'tensordict' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.strip() == "False False"
+
+
+def test_missing_torchrl_names_the_install(monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib
+
+    from r2wrap import DependencyNotInstalled
+
+    for name in [m for m in sys.modules if m == "r2wrap.torchrl" or m.startswith("r2wrap.torchrl.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "torchrl", None)  # import torchrl now raises ImportError
+    with pytest.raises(DependencyNotInstalled, match=r"torchrl is not installed; run `pip install"):
+        importlib.import_module("r2wrap.torchrl")

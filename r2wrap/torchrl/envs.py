@@ -76,7 +76,7 @@ def wrap_env(
     Example:
         >>> from r2wrap import RewardRelabelWrapper
         >>> from r2wrap.testing.envs import TaggedEnv
-        >>> env = wrap_env(RewardRelabelWrapper(TaggedEnv(success_at=3), terminate_on_success=True))
+        >>> env = wrap_env(RewardRelabelWrapper(TaggedEnv(success_at=3), terminate_on_success=True, gamma=0.95))
         >>> td = env.rollout(5)
         >>> td["next", "is_success"].reshape(-1).tolist(), td["next", "reward"].reshape(-1).tolist()
         ([False, False, True], [0.0, 0.0, 100.0])
