@@ -15,6 +15,7 @@ from hypothesis import strategies as st  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
 
 from r2wrap import BonusSchedule, InvalidParameterError, MissingSuccessSignalError, relabel_rewards  # noqa: E402
+from r2wrap.errors import R2Error  # noqa: E402
 from r2wrap.torchrl import STEPS_KEY, R2ReplayBuffer  # noqa: E402
 
 # Episode kinds: how an episode ends. "trunc_flag" is a time-limit cut whose last step says success.
@@ -363,7 +364,7 @@ def test_not_a_tensordict_and_empty_buffer() -> None:
     rb = fixed()
     with pytest.raises(InvalidParameterError, match="should be a TensorDict"):
         rb.extend({"next": 1})  # type: ignore[arg-type]
-    with pytest.raises(InvalidParameterError, match="holds no transitions yet"):
+    with pytest.raises(R2Error, match="holds no transitions yet"):
         rb.sample(4)
 
 

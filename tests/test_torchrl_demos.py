@@ -13,7 +13,8 @@ pytest.importorskip("torchrl")
 from tensordict import TensorDict  # noqa: E402
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer  # noqa: E402
 
-from r2wrap import InvalidParameterError, SpaceMismatchError, relabel_rewards  # noqa: E402
+from r2wrap import InvalidParameterError, R2Error, SpaceMismatchError, relabel_rewards  # noqa: E402
+from r2wrap.errors import NoDemonstrationsError  # noqa: E402
 from r2wrap.torchrl import R2ReplayBuffer, add_demonstrations, wrap_env  # noqa: E402
 from r2wrap.transitions import Transitions  # noqa: E402
 
@@ -102,17 +103,27 @@ def test_exact_demo_share_in_every_batch(fraction: float, n: int) -> None:
         batch = rb.sample(n)
         assert batch.shape == (n,)
         assert int(batch["r2", "is_demo"].sum()) == round(n * fraction)
-        # demo rows carry index -1 (not rows of the online storage); online rows their storage index
-        assert ((batch["index"] == -1) == batch["r2", "is_demo"].reshape(-1)).all()
+        # online rows first, then the demo rows, which carry index -1 (not rows of the online storage)
+        flags = batch["r2", "is_demo"].reshape(-1)
+        assert flags.tolist() == [False] * (n - round(n * fraction)) + [True] * round(n * fraction)
+        assert ((batch["index"] == -1) == flags).all()
 
 
-def test_batch_is_all_demos_before_online_data_and_all_online_without_demos() -> None:
+def test_demo_share_without_demos_or_without_online_rows_is_a_named_error() -> None:
     rb = buffer(demo_fraction=0.25)
     add_demonstrations(rb, make_demos([5]))
-    assert rb.sample(16)["r2", "is_demo"].all()
-    rb2 = buffer(demo_fraction=0.25)
-    rb2.extend(online(5))
-    assert not rb2.sample(16)["r2", "is_demo"].any()
+    with pytest.raises(R2Error, match="holds no online transitions yet and `demo_fraction`=0.25 asks for 12"):
+        rb.sample(16)
+    only_demos = buffer(demo_fraction=1.0)
+    add_demonstrations(only_demos, make_demos([5]))
+    assert only_demos.sample(16)["r2", "is_demo"].all()
+    no_demos = buffer(demo_fraction=0.25)
+    no_demos.extend(online(5))
+    with pytest.raises(NoDemonstrationsError, match="asks for 4 demonstration rows per batch"):
+        no_demos.sample(16)
+    plain = buffer()  # demo_fraction=None: no demos is fine, all online; no online is fine, all demos
+    plain.extend(online(5))
+    assert not plain.sample(16)["r2", "is_demo"].any()
 
 
 def test_demo_fraction_none_samples_demos_and_online_rows_alike() -> None:

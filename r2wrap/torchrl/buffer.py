@@ -13,7 +13,7 @@ from torchrl.envs.transforms import Transform
 
 from r2wrap.bound import validate_gamma, validate_horizon
 from r2wrap.episodes import EpisodeEnd, make_schedule
-from r2wrap.errors import InvalidParameterError
+from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.schedule import BonusSchedule
 from r2wrap.torchrl._batch import REWARD_KEY, Steps, read_steps, validate_key
@@ -92,10 +92,14 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         episodes (truncations as failures), in the order they end.
 
         Demonstrations (:func:`r2wrap.torchrl.add_demonstrations`) live in a separate storage and are
-        never overwritten; each batch draws ``round(batch_size · demo_fraction)`` of its rows from
-        them (``demo_fraction=None``: uniformly over demos and online rows together). A mixed batch
-        holds the keys both sides hold. Sampling is uniform: TorchRL's ``PrioritizedSampler`` needs
-        its C++ extension, which the torchrl wheel for torch 2.13 (CPU) lacks.
+        never overwritten. ``demo_fraction=None`` (the default) samples demos and online rows alike,
+        uniformly over both; a number makes every batch ``round(batch_size · demo_fraction)`` demo
+        rows after the online ones, as :class:`r2wrap.sb3.DemoMixReplayBuffer` (a named error when
+        there are no demos, or no online rows while some are asked for). A mixed batch holds the
+        keys both sides hold; demo rows carry ``index`` -1 and ``("r2", "is_demo")``.
+
+        Sampling is uniform: TorchRL's ``PrioritizedSampler`` needs its C++ extension, which the
+        torchrl wheel for torch 2.13 (CPU) lacks.
 
     Example:
         >>> from tensordict import TensorDict
@@ -381,18 +385,28 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
 
     def _demo_count(self, batch_size: int) -> int:
         n_demo, n_online = self.num_demos, len(self)
-        if n_demo == 0:
-            return 0
-        if n_online == 0:
-            return batch_size
-        if self.demo_fraction is None:
+        if self.demo_fraction is None:  # uniform over demos and online rows together
+            if n_demo == 0:
+                return 0
             p = torch.full((batch_size,), n_demo / (n_demo + n_online))
             return int(torch.bernoulli(p, generator=self._demo_generator).sum())
-        return round(batch_size * self.demo_fraction)
+        k = round(batch_size * self.demo_fraction)  # exactly, every batch (as r2wrap.sb3.DemoMixReplayBuffer)
+        if k and n_demo == 0:
+            raise NoDemonstrationsError(
+                f"`demo_fraction`={self.demo_fraction} asks for {k} demonstration rows per batch, but the buffer "
+                "holds no demonstrations: call r2wrap.torchrl.add_demonstrations(rb, dataset) first, or set "
+                "demo_fraction=0 (or None)"
+            )
+        if k < batch_size and n_online == 0:
+            raise R2Error(
+                f"R2ReplayBuffer holds no online transitions yet and `demo_fraction`={self.demo_fraction} asks for "
+                f"{batch_size - k} online rows; extend it first (or sample demonstrations alone: rb.demos)"
+            )
+        return k
 
     def _sample(self, batch_size: int) -> tuple[Any, dict[str, Any]]:
         if len(self) == 0 and self.num_demos == 0:
-            raise InvalidParameterError("the buffer holds no transitions yet: extend it or add demonstrations first")
+            raise R2Error("the buffer holds no transitions yet: extend it, or add demonstrations first")
         n_demo = self._demo_count(batch_size)
         if n_demo == 0 or self._demos is None:
             return super()._sample(batch_size)
@@ -403,8 +417,9 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
             return demo, {"index": demo_index}
         online, info = super()._sample(batch_size - n_demo)
         common = set(demo.keys(True, True)) & set(online.keys(True, True))
-        data = torch.cat([demo.select(*common), online.select(*common)])
-        return data, {"index": torch.cat([demo_index, torch.as_tensor(info["index"]).reshape(-1)])}
+        # online rows first, then the demo rows, as r2wrap.sb3.DemoMixReplayBuffer
+        data = torch.cat([online.select(*common), demo.select(*common)])
+        return data, {"index": torch.cat([torch.as_tensor(info["index"]).reshape(-1), demo_index])}
 
 
 def _fraction(value: object) -> float | None:
