@@ -404,6 +404,8 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
             )
         return k
 
+    # TorchRL's `_sample` is the one place where sampler, storage and transforms meet; mixing the demo
+    # rows in here keeps `sample(return_info=...)`, iteration, prefetching and the "index" info as they are.
     def _sample(self, batch_size: int) -> tuple[Any, dict[str, Any]]:
         if len(self) == 0 and self.num_demos == 0:
             raise R2Error("the buffer holds no transitions yet: extend it, or add demonstrations first")
