@@ -171,7 +171,7 @@ def test_return_buffer_demonstrations_two_columns() -> None:
 
 
 def test_return_buffer_online_episode_never_spans_foreign_rows() -> None:
-    """Demos written without after_demonstrations: the running episode restarts after them."""
+    """Demos written in the middle of an online episode: the running episode restarts after them."""
     from r2wrap.sb3 import add_demonstrations
 
     buf = ReturnReplayBuffer(100, OBS, ACT, gamma=0.5)
@@ -181,4 +181,29 @@ def test_return_buffer_online_episode_never_spans_foreign_rows() -> None:
             add_demonstrations(buf, toy_demos(1, 3), relabel=False)  # rows 2..4
         buf.add(z, z, a, np.array([100.0 * (t == 3)]), np.array([t == 3]), [{}])
     np.testing.assert_allclose(buf.returns_base[5:7, 0], [50.0, 100.0])  # rows 5, 6: the episode's end
-    assert np.isnan(buf.returns_base[:5, 0]).all()  # its start (cut off) and the demo rows
+    assert np.isnan(buf.returns_base[:2, 0]).all()  # its start (cut off)
+    np.testing.assert_allclose(buf.returns_base[2:5, 0], [25.0, 50.0, 100.0])  # the demo episode's own returns
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_sail_demos_the_readme_way_equal_model_add_demonstrations(n_envs: int) -> None:
+    """Issue 8.6: r2wrap.sb3.add_demonstrations(model.replay_buffer, ...) fills G_t as the model's method does."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from r2wrap.baselines.sail import SACSAIL
+    from r2wrap.sb3 import add_demonstrations
+
+    def model() -> SACSAIL:
+        venv = DummyVecEnv([lambda: r2wrap.RewardRelabelWrapper(TaggedEnv(), gamma=0.9)] * n_envs)
+        return SACSAIL("MlpPolicy", venv, gamma=0.9, buffer_size=200, policy_kwargs={"net_arch": [4]}, seed=0)
+
+    demos = toy_demos(episodes=3, length=4)
+    a, b = model(), model()
+    a.add_demonstrations(demos)
+    add_demonstrations(b.replay_buffer, demos, relabel=False)  # the README's way in
+    ra, rb = a.replay_buffer, b.replay_buffer
+    rows = -(-len(demos) // n_envs)
+    assert not np.isnan(rb.returns_base[:rows]).any()  # was NaN: SAIL fell back to Q̄ on every demo row
+    for name in ("observations", "rewards", "dones", "timeouts", "returns_base", "returns_bonus"):
+        np.testing.assert_array_equal(getattr(ra, name)[:rows], getattr(rb, name)[:rows], err_msg=name)
+    assert (ra.pos, ra._writes, ra._next_row) == (rb.pos, rb._writes, rb._next_row)

@@ -105,7 +105,8 @@ class ReturnsMixin(EpisodeBoundaryMixin):
         decay reaches stored returns too. Both are NaN while the episode runs (and for a transition
         whose episode the ring buffer cut); time-limit truncated episodes get the return of the
         steps they have (no bootstrap). Demonstrations written by ``add_demonstrations`` get their
-        returns from :meth:`after_demonstrations` (the learners' ``add_demonstrations`` calls it);
+        returns when :func:`r2wrap.sb3.add_demonstrations` writes them (any way in: the learners'
+        ``add_demonstrations`` or the free function on ``model.replay_buffer``);
         an episode abandoned by a reset (:class:`r2wrap.episodes.EpisodeEnd`) gets, like a
         truncated one, the return of the steps it has, never one summed across the reset;
         rows written behind the buffer's back make the running episodes restart after them, so an
@@ -175,8 +176,12 @@ class ReturnsMixin(EpisodeBoundaryMixin):
             self._close_returns(int(e), self._writes)
         super()._episodes_abandoned(envs)
 
-    def after_demonstrations(self, demos: Transitions) -> None:
-        """Fill the returns of the demo rows ``add_demonstrations`` just wrote (its column layout)."""
+    def _demonstrations_written(self, demos: Transitions) -> None:
+        """Fill the returns of the demo rows ``add_demonstrations`` just wrote (its column layout).
+
+        :func:`r2wrap.sb3.add_demonstrations` calls it, so every way in (``model.add_demonstrations``
+        or ``r2wrap.sb3.add_demonstrations(model.replay_buffer, ...)``) gives the same buffer.
+        """
         from r2wrap.sb3.demos import demo_layout
 
         n = len(demos)
@@ -194,6 +199,12 @@ class ReturnsMixin(EpisodeBoundaryMixin):
         self._writes += idx.shape[0]
         self._ret_start[:] = self._writes  # as the R² buffer: a running episode restarts after demos
         self._next_row = self.pos
+
+    def after_demonstrations(self, demos: Transitions) -> None:
+        """Nothing to do: :func:`r2wrap.sb3.add_demonstrations` has filled the demo rows' returns.
+
+        Kept so that callers written for the earlier two-step way (write, then this) still work.
+        """
 
     def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> Any:  # a Batch
         env_inds = peek_env_indices(self.n_envs, len(batch_inds))

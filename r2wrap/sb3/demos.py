@@ -75,7 +75,9 @@ def add_demonstrations(
         between two columns its last transition in the first column is marked as a time-limit
         truncation (bootstrapped, never terminal), so 1-step and n-step targets stay exact. Call it
         before ``learn()`` or between episodes: the bonus of an episode running across the write is
-        skipped. Dict observations (``DictReplayBuffer``) are not supported yet.
+        skipped. A buffer that keeps more per transition (the SAIL/STIR² return buffers' G_t) fills
+        it here too, so this and the learners' ``model.add_demonstrations`` give the same buffer.
+        Dict observations (``DictReplayBuffer``) are not supported yet.
 
     Example:
         >>> import gymnasium as gym
@@ -177,4 +179,7 @@ def add_demonstrations(
         buffer.rewards[rows] = labelled[idx]
     buffer.full = buffer.full or buffer.pos + rows_needed >= buffer.buffer_size
     buffer.pos = int((buffer.pos + rows_needed) % buffer.buffer_size)
+    written = getattr(buffer, "_demonstrations_written", None)
+    if written is not None:  # a buffer that keeps more per transition (SAIL's returns) fills it now
+        written(t)
     return n
