@@ -225,15 +225,19 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         ended: list[tuple[int, int, EpisodeEnd, list[tuple[int, int]]]] = []  # (time, order, end, tail)
         kind = "traj" if steps.by_traj else "env"
         done = steps.done
-        ids, first = np.unique(steps.stream, return_index=True)
-        for order, sid in enumerate(ids[np.argsort(first)].tolist()):
-            key = (kind, int(sid))
-            pos = np.flatnonzero(steps.stream == sid)
+        fresh = steps.fresh if steps.fresh is not None else np.zeros(done.shape, dtype=bool)
+        # Group the flat positions by stream (a stable sort keeps each stream's steps in time order) and
+        # visit only the steps where something happens (an end, a fresh start): no loop over steps.
+        by_stream = np.argsort(steps.stream, kind="stable")
+        ids, first, sizes = np.unique(steps.stream, return_index=True, return_counts=True)
+        groups = np.split(by_stream, np.cumsum(sizes)[:-1])
+        for order, g in enumerate(np.argsort(first)):
+            key, pos = (kind, int(ids[g])), groups[g]
             tail = self._tails.pop(key, [])
             start = 0
-            for j in range(pos.size):
+            for j in np.flatnonzero(done[pos] | fresh[pos]).tolist():
                 p = int(pos[j])
-                if steps.fresh is not None and steps.fresh[p] and (j > start or tail):
+                if fresh[p] and (j > start or tail):
                     # a new episode began without a done: the one before is abandoned
                     ended.append((int(steps.time[p]), order, EpisodeEnd.ABANDONED, []))
                     tail, start = [], j
