@@ -10,6 +10,7 @@ from r2wrap._deps import require
 require("torch")
 require("stable_baselines3")
 
+from r2wrap.sb3.boundaries import abandon_episodes  # noqa: E402
 from r2wrap.sb3.buffer import R2BufferMixin, R2DictReplayBuffer, R2NStepReplayBuffer, R2ReplayBuffer  # noqa: E402
 from r2wrap.sb3.callback import R2Callback  # noqa: E402
 from r2wrap.sb3.demo_mix import DemoMixReplayBuffer, R2DemoMixReplayBuffer  # noqa: E402, F401 (issue 12)
@@ -21,5 +22,6 @@ __all__ = [
     "R2DictReplayBuffer",
     "R2NStepReplayBuffer",
     "R2ReplayBuffer",
+    "abandon_episodes",
     "add_demonstrations",
 ]
