@@ -141,7 +141,7 @@ def test_defaults_are_the_authors() -> None:
         ("fd", {"n_critics": 0}, "`n_critics` should be an integer >= 1. Received 0"),
         ("sail", {"gradient_steps": 0}, "`gradient_steps` should be an integer >= 1"),
         ("stir2", {"learning_rate": -5e-3}, "`learning_rate` should be a number > 0"),
-        ("rlpd", {"target_critics": 6}, r"`target_critics` should be None or an integer in \[1, n_critics=5\]"),
+        ("rlpd", {"target_critics": 11}, r"`target_critics` should be None or an integer in \[1, n_critics=10\]"),
         ("rlpd", {"target_critics": 0}, "`target_critics`"),
     ],
 )
@@ -178,7 +178,7 @@ def test_every_method_takes_the_recipe_settings_each_its_own_key() -> None:
     for method in METHODS:
         d = defaults(method)
         assert all(key in d for key in RECIPE), method
-        assert (d["n_critics"], d["critic_layer_norm"]) == ((5, True) if method == "rlpd" else (2, False))
+        assert (d["n_critics"], d["critic_layer_norm"]) == ((10, True) if method == "rlpd" else (2, False))
     assert defaults("r2")["demo_fraction"] == 0.5 and defaults("rlpd")["gradient_steps"] == 2
     assert [defaults(m)["demo_fraction"] for m in ("sac", "demo", "fd", "sail")] == [0.0] * 4
 
@@ -187,20 +187,21 @@ def test_recipe_settings_reach_the_model() -> None:
     from stable_baselines3.common.buffers import ReplayBuffer
     from torch import nn
 
+    from r2wrap.baselines.rlpd import EnsembleLayerNorm, LayerNormContinuousCritic
     from r2wrap.sb3.demo_mix import DemoMixMixin
 
     hyper = {"net_arch": [8], "critic_layer_norm": True, "n_critics": 3, "gradient_steps": 4, "learning_rate": 5e-3}
     for method in ("sac", "demo", "fd", "sail", "r2", "bc", "stir2", "rlpd"):
         model, _ = build(method, _env(), demos=None if method == "sac" else toy_demos(2, 5), seed=0, hyper=hyper)
         assert model.critic.n_critics == 3 and model.gradient_steps == 4 and model.learning_rate == 5e-3
-        norms = [m for m in model.critic.modules() if isinstance(m, nn.LayerNorm)]
-        assert len(norms) == 3, method  # one per hidden layer of each critic; none in the actor
-        assert not any(isinstance(m, nn.LayerNorm) for m in model.actor.modules())
+        assert isinstance(model.critic, LayerNormContinuousCritic), method
+        assert isinstance(model.critic_target, LayerNormContinuousCritic), method
+        assert not any(isinstance(m, nn.LayerNorm | EnsembleLayerNorm) for m in model.actor.modules())
         mixed = isinstance(model.replay_buffer, DemoMixMixin)
         assert mixed == (method in ("r2", "rlpd")), method  # the others keep demo_fraction 0 / their own batch
     plain, _ = build("demo", _env(), demos=toy_demos(2, 5), seed=0, hyper={"net_arch": [8]})
     assert type(plain.replay_buffer) is ReplayBuffer and plain.critic.n_critics == 2
-    assert not any(isinstance(m, nn.LayerNorm) for m in plain.critic.modules())
+    assert type(plain.critic).__name__ == "ContinuousCritic"  # SB3's own
 
 
 def test_r2_without_demos_and_an_explicit_fraction_without_demos() -> None:

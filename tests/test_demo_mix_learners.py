@@ -61,3 +61,40 @@ def test_stir2_demo_buffer_survives_save_and_follows_the_loaded_schedule(tmp_pat
     bonus_rows = loaded.demo_buffer.bonus_mask
     np.testing.assert_allclose(loaded.demo_buffer.rewards[bonus_rows], loaded.replay_buffer.schedule.value)
     loaded.learn(30, reset_num_timesteps=False)
+
+
+def test_the_batched_layernorm_critic_is_n_separate_layernorm_critics() -> None:
+    """Same function as SB3-style critics (Linear → LayerNorm → ReLU per hidden layer), weights copied over."""
+    import gymnasium as gym
+    import torch as th
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+    from torch import nn
+
+    from r2wrap.baselines.rlpd import LayerNormContinuousCritic
+
+    obs_space, act_space = gym.spaces.Box(-1, 1, (3,)), gym.spaces.Box(-1, 1, (2,))
+    th.manual_seed(0)
+    critic = LayerNormContinuousCritic(obs_space, act_space, [6, 4], FlattenExtractor(obs_space), 3, n_critics=3)
+    ens = list(critic.ensemble)
+    with th.no_grad():
+        for ln in (ens[1], ens[4]):  # non-trivial scales and shifts
+            ln.weight.uniform_(0.5, 1.5)
+            ln.bias.uniform_(-0.5, 0.5)
+    obs, act = th.randn(7, 3), th.randn(7, 2)
+    got = critic(obs, act)
+    assert len(got) == 3
+    for j in range(3):
+        ref = nn.Sequential(
+            nn.Linear(5, 6), nn.LayerNorm(6), nn.ReLU(), nn.Linear(6, 4), nn.LayerNorm(4), nn.ReLU(), nn.Linear(4, 1)
+        )
+        with th.no_grad():
+            for k_ref, k_ens in ((0, 0), (3, 3), (6, 6)):
+                ref[k_ref].weight.copy_(ens[k_ens].weight[j].T)
+                ref[k_ref].bias.copy_(ens[k_ens].bias[j, 0])
+            for k in (1, 4):
+                ref[k].weight.copy_(ens[k].weight[j, 0])
+                ref[k].bias.copy_(ens[k].bias[j, 0])
+        th.testing.assert_close(got[j], ref(th.cat([obs, act], dim=1)))
+    th.testing.assert_close(critic.q1_forward(obs, act), got[0])
+    w = ens[0].weight
+    assert not th.equal(w[0], w[1]) and w.abs().max() <= 1 / np.sqrt(5)  # own init per member, nn.Linear's bound

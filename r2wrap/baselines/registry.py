@@ -41,13 +41,14 @@ _RECIPE: dict[str, Any] = {"demo_fraction": 0.0, "critic_layer_norm": False, "n_
 # Methods whose own recipe differs. r2: RLPD's symmetric sampling (demos, when there are any, are
 # half of every batch). bc/stir2/bconly: None keeps their own demo batch (``batch_size`` online +
 # ``demo_batch_size`` demo rows); a number splits one batch of ``batch_size`` rows instead.
-# rlpd: RLPD's recipe scaled to 2 CPU cores (UTD 20 -> 2, 10 critics -> 5; RLPD.__doc__).
+# rlpd: RLPD's recipe scaled to 2 CPU cores: its 10 critics (batched, about 1.4x the cost of two)
+# with the min over 2 random target critics, UTD 20 -> 2 (r2wrap.baselines.rlpd.RLPD).
 _RECIPE_BY_METHOD: dict[str, dict[str, Any]] = {
     "r2": {"demo_fraction": 0.5},
     "bc": {"demo_fraction": None},
     "stir2": {"demo_fraction": None},
     "bconly": {"demo_fraction": None},
-    "rlpd": {"demo_fraction": 0.5, "critic_layer_norm": True, "n_critics": 5, "gradient_steps": 2},
+    "rlpd": {"demo_fraction": 0.5, "critic_layer_norm": True, "n_critics": 10, "gradient_steps": 2},
 }
 # Methods that keep a demo buffer of their own and accept demo_fraction=None.
 OWN_DEMO_BATCH: frozenset[str] = frozenset({"bc", "stir2", "bconly"})

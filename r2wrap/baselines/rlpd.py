@@ -10,6 +10,8 @@ per env step (``gradient_steps``).
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections import defaultdict
 from typing import Any
 
@@ -17,37 +19,80 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.preprocessing import get_action_dim
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_mlp
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
+from torch.nn import functional as F
 
 from r2wrap.baselines._sac import HookedSAC
 from r2wrap.errors import InvalidParameterError
 
-__all__ = ["RLPD", "LayerNormContinuousCritic", "LayerNormSACPolicy", "LayerNormTD3Policy"]
+__all__ = [
+    "RLPD",
+    "EnsembleLayerNorm",
+    "EnsembleLinear",
+    "LayerNormContinuousCritic",
+    "LayerNormSACPolicy",
+    "LayerNormTD3Policy",
+]
+
+
+class EnsembleLinear(nn.Module):
+    """``n`` independent linear layers applied in one batched matmul: (n, B, in) → (n, B, out).
+
+    Note:
+        Initialised as ``torch.nn.Linear`` (weights and biases uniform in ±1/√in), each member on
+        its own. One ``baddbmm`` for all members is what makes a 10-critic ensemble cost about 1.4×
+        two separate critics on a CPU (measured: 6.7 ms against 4.9 ms per update at [64, 64]).
+    """
+
+    def __init__(self, n: int, in_features: int, out_features: int) -> None:
+        super().__init__()
+        bound = 1.0 / math.sqrt(in_features)
+        self.weight = nn.Parameter(th.empty(n, in_features, out_features).uniform_(-bound, bound))
+        self.bias = nn.Parameter(th.empty(n, 1, out_features).uniform_(-bound, bound))
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return th.baddbmm(self.bias, x, self.weight)
+
+
+class EnsembleLayerNorm(nn.Module):
+    """``torch.nn.LayerNorm`` over the last dimension, with each member's own scale and shift."""
+
+    def __init__(self, n: int, features: int, eps: float = 1e-5) -> None:
+        super().__init__()
+        self.features, self.eps = features, eps
+        self.weight = nn.Parameter(th.ones(n, 1, features))
+        self.bias = nn.Parameter(th.zeros(n, 1, features))
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return F.layer_norm(x, (self.features,), eps=self.eps) * self.weight + self.bias
 
 
 class LayerNormContinuousCritic(ContinuousCritic):
-    """SB3's ``ContinuousCritic`` with a LayerNorm after every hidden linear layer, before its activation.
+    """SB3's ``ContinuousCritic`` with a LayerNorm after every hidden linear layer, its critics batched.
 
     Note:
-        RLPD's critic (Dense → LayerNorm → ReLU per hidden layer; the output layer has none): the
-        normalisation bounds the critic's values on actions far from the data, which is what
-        keeps a critic trained on a few demonstrations from extrapolating wildly. The networks are
-        SB3's ``create_mlp`` with ``post_linear_modules=[nn.LayerNorm]``; everything else
-        (features extractor, ``n_critics``, forward) is SB3's critic.
+        RLPD's critic: per hidden layer Linear → LayerNorm → activation, none after the output
+        layer. The normalisation bounds the critic's values on actions far from the data, which
+        keeps a critic trained on a few demonstrations from extrapolating wildly. The
+        ``n_critics`` members are independent networks (own weights, own initialisation), computed
+        together with :class:`EnsembleLinear` / :class:`EnsembleLayerNorm`: the same function as
+        ``n_critics`` separate ``nn.Sequential`` critics (``tests/test_demo_mix_learners.py``
+        checks it against them), at a fraction of the cost. The rest — features extractor, the
+        tuple of ``n_critics`` (B, 1) values ``forward`` returns, ``q1_forward`` — is SB3's critic.
 
     Example:
         >>> import gymnasium as gym
         >>> from stable_baselines3.common.torch_layers import FlattenExtractor
         >>> obs = gym.spaces.Box(-1, 1, (3,)); act = gym.spaces.Box(-1, 1, (1,))
         >>> critic = LayerNormContinuousCritic(obs, act, [8, 8], FlattenExtractor(obs), 3, n_critics=3)
-        >>> [type(m).__name__ for m in critic.qf0]
-        ['Linear', 'LayerNorm', 'ReLU', 'Linear', 'LayerNorm', 'ReLU', 'Linear']
-        >>> len(critic(th.zeros(5, 3), th.zeros(5, 1)))
-        3
+        >>> [type(m).__name__ for m in critic.ensemble]
+        ['EnsembleLinear', 'EnsembleLayerNorm', 'ReLU', 'EnsembleLinear', 'EnsembleLayerNorm', 'ReLU', 'EnsembleLinear']
+        >>> [q.shape for q in critic(th.zeros(5, 3), th.zeros(5, 1))]
+        [torch.Size([5, 1]), torch.Size([5, 1]), torch.Size([5, 1])]
     """
 
     def __init__(
@@ -62,6 +107,7 @@ class LayerNormContinuousCritic(ContinuousCritic):
         n_critics: int = 2,
         share_features_extractor: bool = True,
     ) -> None:
+        # SB3's plumbing (features extractor, flags) with no networks of its own; ours are batched
         super().__init__(
             observation_space,
             action_space,
@@ -70,19 +116,36 @@ class LayerNormContinuousCritic(ContinuousCritic):
             features_dim,
             activation_fn,
             normalize_images,
-            n_critics,
+            0,
             share_features_extractor,
         )
-        # Rebuild SB3's q-networks with the LayerNorms (same names, so state dicts keep their keys).
-        action_dim = get_action_dim(self.action_space)
-        self.q_networks = []
-        for idx in range(n_critics):
-            layers = create_mlp(
-                features_dim + action_dim, 1, net_arch, activation_fn, post_linear_modules=[nn.LayerNorm]
-            )
-            q_net = nn.Sequential(*layers)
-            self.add_module(f"qf{idx}", q_net)
-            self.q_networks.append(q_net)
+        self.n_critics = n_critics
+        dims = [features_dim + get_action_dim(self.action_space), *net_arch]
+        layers: list[nn.Module] = []
+        for fan_in, fan_out in itertools.pairwise(dims):
+            layers += [
+                EnsembleLinear(n_critics, fan_in, fan_out),
+                EnsembleLayerNorm(n_critics, fan_out),
+                activation_fn(),
+            ]
+        layers.append(EnsembleLinear(n_critics, dims[-1], 1))
+        self.ensemble = nn.Sequential(*layers)
+
+    def _q_values(self, features: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        x = th.cat([features, actions], dim=1)
+        return tuple(self.ensemble(x.unsqueeze(0).expand(self.n_critics, *x.shape)).unbind(0))
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        # as SB3: the features extractor learns from the actor's loss only when it is shared
+        with th.set_grad_enabled(not self.share_features_extractor):
+            features = self.extract_features(obs, self.features_extractor)
+        return self._q_values(features, actions)
+
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """The first critic's value (TD3's actor loss), as SB3's."""
+        with th.no_grad():
+            features = self.extract_features(obs, self.features_extractor)
+        return self._q_values(features, actions)[0]
 
 
 class LayerNormSACPolicy(SACPolicy):
@@ -127,8 +190,15 @@ class RLPD(HookedSAC):
         - the actor maximises the **mean** of the critics (RLPD's ``qs.mean(axis=0)``), not their min.
 
         The rewards are the env's (no R² labels): this is the method a user would pick instead of R².
-        The settings that RLPD scales up on a GPU (UTD 20, 10 critics, [256, 256] nets, batch 256)
-        are scaled to a 2-core CPU in :func:`r2wrap.baselines.defaults` ("rlpd").
+        RLPD's own settings (GPU): UTD 20, 10 critics, min over 2, [256, 256] nets, batch 256 (128
+        + 128), lr 3e-4, γ 0.99. ``defaults("rlpd")`` keeps 10 critics and the min over 2 (the
+        batched critic makes 10 cost about 1.4× two), takes UTD 2 instead of 20, and the project's
+        shared settings otherwise ([64, 64], batch 64 = 32 online + 32 demo rows, lr 1e-3, γ 0.95,
+        weight decay 1e-4) so that only the recipe differs from the other methods. Measured on the
+        shared 2 cores (reach-v3, 1500 steps of which 1000 train, ``r2wrap train``): 23 env steps/s
+        against 33–50 for ``r2`` in the same sequence; per update, 13 ms for a 10-critic critic step
+        against 13 ms for SAC's whole update, so each env step costs about 2.3× SAC's. Lower
+        ``gradient_steps`` or ``n_critics`` to trade fidelity for speed.
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
