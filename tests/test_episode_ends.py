@@ -138,6 +138,19 @@ def test_episode_relabeler_abandon() -> None:
     assert rl.pop() == [ep]
 
 
+def test_assert_relabelled_on_episodes_with_an_abandoned_one() -> None:
+    env = TaggedEnv(success_at=3, max_episode_steps=10)
+    rl = EpisodeRelabeler(1, horizon=1, bonus=5.0, adaptive=False, decay=False)
+    for episode, steps in ((0, 2), (1, 3)):  # episode 0 abandoned after 2 steps, episode 1 succeeds
+        for t in range(steps):
+            done = episode == 1 and t == 2
+            rl.push(0, reward=100.0 * done, terminated=done, truncated=False, success=done, obs=[0, episode, t])
+        if episode == 0:
+            rl.abandon()
+    checked = assert_relabelled(rl.pop(), env=env, horizon=1, bonus=5.0)
+    assert (checked.abandoned, checked.successful, checked.bonus_transitions) == (1, 1, 1)
+
+
 def test_assert_relabelled_catches_a_bonus_on_an_abandoned_episode() -> None:
     env = TaggedEnv(success_at=4, max_episode_steps=10)
     obs = np.array([[0, 0, 0], [0, 0, 1], [0, 1, 0], [0, 1, 1], [0, 1, 2], [0, 1, 3]])

@@ -331,7 +331,7 @@ def assert_relabelled(
             wrong_rewards += 1
             got = rows.rewards[i]
             problems.append(f"{rows.where[i]} {said}: reward {got:.6g}, expected {expected:.6g}")
-        problems += _metadata_problems(rows, i, truth, step, is_ended, int(horizon))
+        problems += _metadata_problems(rows, i, truth, step, is_ended, int(horizon), is_abandoned)
         if rows.cuts is not None:
             must_cut = (is_abandoned and step == abandoned[key]) or (
                 is_ended and not truth.success and step == truth.length - 1 and truth.length == _limit(envs, env_id)
@@ -360,8 +360,11 @@ def _limit(envs: Mapping[int, Any], env_id: int) -> int:
     return int(envs[env_id].max_episode_steps)
 
 
-def _metadata_problems(rows: _Rows, i: int, truth: EpisodeTruth, step: int, ended: bool, horizon: int) -> list[str]:
+def _metadata_problems(
+    rows: _Rows, i: int, truth: EpisodeTruth, step: int, ended: bool, horizon: int, abandoned: bool = False
+) -> list[str]:
     out = []
+    success = truth.success and not abandoned  # an abandoned episode never ended in success
     to_end = truth.length - 1 - step
     if rows.steps_to_end is not None:
         if rows.stored_steps_to_end_unknown is None:  # whole episodes: always the distance
@@ -374,7 +377,7 @@ def _metadata_problems(rows: _Rows, i: int, truth: EpisodeTruth, step: int, ende
                 f"{rows.where[i]} {_describe(truth, step, ended)}: steps_to_end {int(rows.steps_to_end[i])}, "
                 f"expected {want}"
             )
-    if rows.success is not None and bool(rows.success[i]) != truth.success:
+    if rows.success is not None and bool(rows.success[i]) != success:
         got = bool(rows.success[i])
-        out.append(f"{rows.where[i]} {_describe(truth, step, ended)}: success {got}, expected {truth.success}")
+        out.append(f"{rows.where[i]} {_describe(truth, step, ended, abandoned)}: success {got}, expected {success}")
     return out
