@@ -18,6 +18,17 @@ from r2wrap.transitions import Transitions
 TASK = "button-press-v3"
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """One torch thread, as ``r2wrap train`` uses: small nets on a shared CPU run fastest so."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _first_episodes(t: Transitions, k: int) -> Transitions:
     n = int(t.lengths[:k].sum())
     return Transitions(**{f.name: None if getattr(t, f.name) is None else getattr(t, f.name)[:n] for f in fields(t)})

@@ -17,6 +17,17 @@ from r2wrap.testing.envs import TaggedEnv
 TINY = dict(net_arch=[8], batch_size=16, demo_batch_size=8, learning_starts=50, buffer_size=2000)
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """One torch thread, as ``r2wrap train`` uses: small nets on a shared CPU run fastest so."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _env(n_envs: int = 1):
     def make(e: int):
         return lambda: r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=[3, None, 5], max_episode_steps=8, env_id=e))

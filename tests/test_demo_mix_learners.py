@@ -14,6 +14,17 @@ from r2wrap.testing.envs import TaggedEnv
 TINY = {"net_arch": [8], "batch_size": 16, "learning_starts": 40, "buffer_size": 60}
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """One torch thread, as ``r2wrap train`` uses: small nets on a shared CPU run fastest so."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _env():
     return r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=[3, None, 5], max_episode_steps=8), gamma=0.95)
 

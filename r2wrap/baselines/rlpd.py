@@ -198,7 +198,10 @@ class RLPD(HookedSAC):
         shared 2 cores (reach-v3, 1500 steps of which 1000 train, ``r2wrap train``): 23 env steps/s
         against 33–50 for ``r2`` in the same sequence; per update, 13 ms for a 10-critic critic step
         against 13 ms for SAC's whole update, so each env step costs about 2.3× SAC's. Lower
-        ``gradient_steps`` or ``n_critics`` to trade fidelity for speed.
+        ``gradient_steps`` or ``n_critics`` to trade fidelity for speed. Train with one torch
+        thread (``torch.set_num_threads(1)``, as ``r2wrap train`` does): on a busy 2-core machine
+        the batched critic ran 10× slower with torch's default of two threads (99 s against 9 s
+        for 300 steps on button-press-v3).
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
