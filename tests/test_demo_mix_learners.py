@@ -109,3 +109,24 @@ def test_the_batched_layernorm_critic_is_n_separate_layernorm_critics() -> None:
     th.testing.assert_close(critic.q1_forward(obs, act), got[0])
     w = ens[0].weight
     assert not th.equal(w[0], w[1]) and w.abs().max() <= 1 / np.sqrt(5)  # own init per member, nn.Linear's bound
+
+
+def test_td3_and_ddpg_take_the_layernorm_critic_and_the_mix(tmp_path) -> None:
+    from stable_baselines3 import DDPG, TD3
+
+    from r2wrap.baselines.rlpd import LayerNormContinuousCritic, LayerNormTD3Policy
+    from r2wrap.sb3.demo_mix import DemoMixReplayBuffer
+
+    for algo in (TD3, DDPG):
+        model = algo(LayerNormTD3Policy, TaggedEnv(success_at=3, max_episode_steps=6), learning_starts=30,
+                     batch_size=8, policy_kwargs={"net_arch": [8], "n_critics": 3},
+                     replay_buffer_class=DemoMixReplayBuffer,
+                     replay_buffer_kwargs={"demos": toy_demos(2, 3), "demo_options": {"relabel": False}},
+                     seed=0)  # fmt: skip
+        assert isinstance(model.critic, LayerNormContinuousCritic) and model.critic.n_critics == 3
+        model.learn(80)
+        model.save(tmp_path / algo.__name__)
+        loaded = algo.load(tmp_path / algo.__name__, env=TaggedEnv(success_at=3, max_episode_steps=6))
+        assert isinstance(loaded.critic, LayerNormContinuousCritic) and loaded.replay_buffer.demo_size() == 6
+        for a, b in zip(model.critic.parameters(), loaded.critic.parameters(), strict=True):
+            np.testing.assert_array_equal(a.detach().numpy(), b.detach().numpy())
