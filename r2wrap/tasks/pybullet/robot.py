@@ -11,7 +11,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ARM_JOINTS", "EE_LINK", "HOME", "MAX_STEP", "OBS_DIM", "WORKSPACE_HIGH", "WORKSPACE_LOW", "Panda", "bullet"]
+__all__ = [
+    "ARM_JOINTS",
+    "DOWN",
+    "EE_LINK",
+    "FINGER_JOINTS",
+    "FINGER_OPEN",
+    "HOME",
+    "MAX_STEP",
+    "OBS_DIM",
+    "POSITION_GAIN",
+    "WORKSPACE_HIGH",
+    "WORKSPACE_LOW",
+    "Panda",
+    "bullet",
+    "quiet_stdout",
+]
 
 #: The seven arm joints and the two finger joints of ``franka_panda/panda.urdf``.
 ARM_JOINTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6)
