@@ -44,7 +44,8 @@ def main() -> int:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--noise", type=float, default=0.0)
     args = parser.parse_args()
-    print(f"| task | success ({args.episodes} seeds) | mean length | longest | limit | failed seeds |")
+    head = f"success ({args.episodes} seeds, noise {args.noise:g})"
+    print(f"| task | {head} | mean length | longest | limit | failed seeds |")
     print("|---|---|---|---|---|---|")
     for task in args.tasks:
         wins, lengths, failed = run(task, args.episodes, args.noise)
