@@ -22,7 +22,19 @@ from r2wrap.training.evaluation import evaluate_success
 def test_td3_with_the_demo_mix_learns_button_press() -> None:
     """Measured 2026-12-15 (benchmarks/td3_demo_mix.py, seed 0): 0.00 / 0.08 / 1.00 at 2k / 4k / 6k steps,
     about 90 s on the shared 2 cores; with demo_fraction=0 the same run ends at 0.60."""
+    import torch
+
     warnings.filterwarnings("ignore")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as r2wrap train and the benchmark: many times faster on the shared cores
+    try:
+        rate = _train_and_evaluate()
+    finally:
+        torch.set_num_threads(threads)
+    assert rate >= 0.5, rate
+
+
+def _train_and_evaluate() -> float:
     demos = to_transitions(load("r2wrap/metaworld-button-press-v3/expert-v0"), bonus=0)
     env = make_env("metaworld/button-press-v3", seed=0)
     model = TD3(
@@ -42,4 +54,4 @@ def test_td3_with_the_demo_mix_learns_button_press() -> None:
     r = evaluate_success(
         lambda obs: model.predict(obs, deterministic=True)[0], make_env("metaworld/button-press-v3", seed=1_000_000), 20
     )
-    assert r["success_rate"] >= 0.5, r
+    return float(r["success_rate"])
