@@ -26,6 +26,15 @@ ACT = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
 ONLINE_TAG = 7.0  # online observations carry 7 in column 2; toy demos carry 0 there
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """One torch thread, as ``r2wrap train`` uses: small nets on a shared CPU run fastest so."""
+    before = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(before)
+
+
 def _add_online(buf: ReplayBuffer, steps: int, *, episode_len: int = 4, success: bool = True, start: int = 0) -> None:
     """``steps`` online transitions tagged [ONLINE_TAG at col 2, step index at col 0]; episodes of ``episode_len``."""
     for k in range(start, start + steps):
