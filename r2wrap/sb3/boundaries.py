@@ -18,6 +18,9 @@ from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 __all__ = ["EpisodeBoundaryMixin", "abandon_episodes", "broken_episodes", "running_episodes"]
 
 
+_NONE = np.zeros(0, dtype=np.int64)
+
+
 def _last_row(buffer: ReplayBuffer) -> int | None:
     if buffer.pos == 0 and not buffer.full:
         return None
@@ -28,17 +31,19 @@ def running_episodes(buffer: ReplayBuffer) -> np.ndarray:
     """The env columns whose last stored row is not an episode end (their episode runs on)."""
     row = _last_row(buffer)
     if row is None:
-        return np.zeros(0, dtype=np.int64)
-    return np.flatnonzero(~np.asarray(buffer.dones[row], dtype=bool))
+        return _NONE
+    return np.flatnonzero(buffer.dones[row] == 0)
 
 
 def _same_rows(stored: np.ndarray, given: Any, n_envs: int) -> np.ndarray:
-    a = np.asarray(stored).reshape(n_envs, -1)
-    b = np.asarray(given).reshape(n_envs, -1).astype(a.dtype, copy=False)
-    same = a == b
-    if np.issubdtype(a.dtype, np.floating):
-        same |= np.isnan(a) & np.isnan(b)
-    return np.asarray(same.all(axis=1))
+    if isinstance(given, np.ndarray) and given.dtype == stored.dtype and given.tobytes() == stored.tobytes():
+        return np.ones(n_envs, dtype=bool)  # the common case, an episode going on: one bytes compare
+    a = stored.reshape(n_envs, -1)
+    b = np.asarray(given).reshape(n_envs, -1)
+    same = (a == b).all(axis=1)
+    if not same.all() and np.issubdtype(a.dtype, np.floating):  # NaN equals NaN here (rare: only then)
+        same = ((a == b) | (np.isnan(a) & np.isnan(b.astype(a.dtype)))).all(axis=1)
+    return np.asarray(same)
 
 
 def broken_episodes(buffer: ReplayBuffer, obs: Any) -> np.ndarray:
@@ -48,24 +53,27 @@ def broken_episodes(buffer: ReplayBuffer, obs: Any) -> np.ndarray:
         In a run the observation of step t+1 is the next observation stored with step t (SB3's
         ``_store_transition`` stores ``_last_original_obs``, which is the previous ``new_obs``). An
         env that was reset in between breaks that. An env whose reset observation equals the
-        observation its episode stopped at is not seen: call :func:`abandon_episodes` then.
+        observation its episode stopped at is not seen: call :func:`abandon_episodes` then. It
+        runs on every ``add`` of the R² buffers: a few microseconds, one comparison of the row.
     """
-    envs = running_episodes(buffer)
-    if envs.size == 0:
-        return envs
     row = _last_row(buffer)
-    assert row is not None
-    nxt_row = (row + 1) % buffer.buffer_size
+    if row is None:
+        return _NONE
+    dones = buffer.dones[row]
+    if dones.all():
+        return _NONE
     n = buffer.n_envs
     if isinstance(buffer, DictReplayBuffer):
         same = np.ones(n, dtype=bool)
         for key, arr in buffer.next_observations.items():
             same &= _same_rows(arr[row], obs[key], n)
     elif buffer.optimize_memory_usage:  # SB3 keeps the next observation in the next row
-        same = _same_rows(buffer.observations[nxt_row], obs, n)
+        same = _same_rows(buffer.observations[(row + 1) % buffer.buffer_size], obs, n)
     else:
         same = _same_rows(buffer.next_observations[row], obs, n)
-    return envs[~same[envs]]
+    if same.all():
+        return _NONE
+    return np.flatnonzero((dones == 0) & ~same)
 
 
 def abandon_episodes(buffer: ReplayBuffer, envs: Any = None) -> np.ndarray:
