@@ -1,7 +1,8 @@
 """r2wrap: R² (Reward Relabelling) for any off-policy learner on sparse-reward tasks.
 
 The core (this namespace) needs only numpy and gymnasium. Framework adapters live in
-:mod:`r2wrap.sb3`; Meta-World tasks, experts and Minari datasets load lazily.
+:mod:`r2wrap.sb3` and :mod:`r2wrap.torchrl`; the task suites (Meta-World, PyBullet,
+Gymnasium-Robotics), experts, Minari datasets and :mod:`r2wrap.bench` load lazily.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> Any:
     return _make_env(task, seed=seed, **options)
 
 
-_SUBMODULES = ("baselines", "datasets", "experts", "sb3", "tasks", "testing", "training")
+_SUBMODULES = ("baselines", "bench", "datasets", "experts", "sb3", "tasks", "testing", "torchrl", "training")
 
 
 def __getattr__(name: str) -> Any:

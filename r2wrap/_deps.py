@@ -16,6 +16,13 @@ _EXTRA_OF = {
     "minari": "minari",
     "h5py": "minari",
     "metaworld": "metaworld",
+    "torchrl": "torchrl",
+    "tensordict": "torchrl",
+    "pybullet": "pybullet",
+    "pybullet_data": "pybullet",
+    "gymnasium_robotics": "robotics",
+    "ray": "ray",
+    "rliable": "bench",
 }
 
 
@@ -35,6 +42,6 @@ def require(module: str) -> ModuleType:
     except ImportError as exc:
         extra = _EXTRA_OF.get(module.split(".")[0], "all")
         hint = f'run `pip install "r2wrap[{extra}]"`'
-        if extra == "sb3":
+        if extra in ("sb3", "torchrl"):  # a plain torch requirement would pull a CUDA build
             hint = f'run `pip install torch==2.13.0` first, then `pip install "r2wrap[{extra}]"`'
         raise DependencyNotInstalled(f"{module} is not installed; {hint}") from exc
