@@ -11,14 +11,16 @@ import importlib
 from typing import Any
 
 from r2wrap.bound import check_bonus, max_bonus
-from r2wrap.episodes import Episode, EpisodeRelabeler
+from r2wrap.episodes import Episode, EpisodeEnd, EpisodeRelabeler, episode_end
 from r2wrap.errors import (
     BonusAboveBoundError,
     DependencyNotInstalled,
     InvalidParameterError,
     MissingSuccessSignalError,
     R2Error,
+    ScheduleConflictError,
     SpaceMismatchError,
+    UndiscountedBoundWarning,
 )
 from r2wrap.relabel import bonus_mask, relabel_rewards, steps_to_end
 from r2wrap.schedule import BonusSchedule
@@ -32,15 +34,19 @@ __all__ = [
     "BonusSchedule",
     "DependencyNotInstalled",
     "Episode",
+    "EpisodeEnd",
     "EpisodeRelabeler",
     "InvalidParameterError",
     "MissingSuccessSignalError",
     "R2Error",
     "RewardRelabelWrapper",
+    "ScheduleConflictError",
     "SpaceMismatchError",
+    "UndiscountedBoundWarning",
     "__version__",
     "bonus_mask",
     "check_bonus",
+    "episode_end",
     "make_env",
     "max_bonus",
     "relabel_rewards",

@@ -85,7 +85,6 @@ def test_free_functions_warn_without_gamma() -> None:
         add_demonstrations(buf, t, horizon=2, relabel=False)  # no bonus, no bound
 
 
-@pytest.mark.xfail(reason="r2wrap/datasets/convert.py is not h1's: the lead applies default_bonus there", strict=False)
 def test_to_transitions_warns_without_gamma(r2_minari_path: object) -> None:
     ds = r2wrap.datasets.load("r2wrap/metaworld-reach-v3/expert-v0")
     with pytest.warns(UndiscountedBoundWarning, match="to_transitions"):

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from r2wrap.bound import check_bonus, max_bonus, validate_horizon, validate_success_reward
+from r2wrap.bound import check_bonus, default_bonus, validate_horizon, validate_success_reward
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, steps_to_end, validate_mode
 from r2wrap.transitions import Transitions
@@ -133,7 +133,8 @@ def to_transitions(
             (T each) and optionally ``infos["success"]`` (Minari's ``EpisodeData``).
         horizon: L ≥ 1.
         bonus: b (None: the eq. (1) bound; 0: no relabelling).
-        gamma: the learner's discount, for the bound (None: undiscounted).
+        gamma: the learner's discount, for the bound (None: undiscounted, with an
+            :class:`~r2wrap.errors.UndiscountedBoundWarning` when ``bonus`` is None).
         success_reward: R (None: from the dataset, else 100).
         mode: "add" (r + b) or "replace" (b).
         verify: check a dataset's arrays against its content digest (False: trust the file).
@@ -153,7 +154,11 @@ def to_transitions(
     reward = validate_success_reward(
         success_reward if success_reward is not None else (dataset_reward or DEFAULT_SUCCESS_REWARD)
     )
-    b = max_bonus(reward, n, gamma) if bonus is None else check_bonus(bonus, reward, n, gamma)
+    b = (
+        default_bonus(reward, n, gamma, owner="to_transitions")
+        if bonus is None
+        else check_bonus(bonus, reward, n, gamma)
+    )
     arrays = _stack(episodes)
     lengths = np.array([len(np.asarray(ep.rewards)) for ep in episodes], dtype=np.int64)
     success = np.array([episode_success(ep) for ep in episodes], dtype=bool)
