@@ -155,7 +155,7 @@ def test_figure2_points_by_hand(tmp_path: Path) -> None:
     assert got[("bonus_scale", 0.5, 0.5)] == ((3000 + 4000) / 2, 1)
     assert got[("bonus_scale", 1, 0.9)] == (2000, 2)
     assert (root / "figure2.png").read_bytes()[:4] == b"\x89PNG"
-    assert (root / "figure2.csv").read_text().startswith("panel,value,threshold,mean,std,reached,seeds\n")
+    assert (root / "figure2.csv").read_text().startswith("panel,value,threshold,mean,std,reached,seeds,budget\n")
 
 
 def test_report_reads_any_folder_of_run_folders(tmp_path: Path) -> None:

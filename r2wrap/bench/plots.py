@@ -168,6 +168,7 @@ def plot_figure2(
                         "std": float(ys.std()),
                         "reached": n,
                         "seeds": len(reached),
+                        "budget": budget,
                     }
                 )
                 face = f"C{k}" if n == len(reached) else "none"
@@ -179,6 +180,9 @@ def plot_figure2(
                 xs, [r["mean"] for r in rows[-len(pts) :]], "-", color=f"C{k}", alpha=0.6, label=f"success ≥ {th:g}"
             )
             ax.set_xticks(np.arange(len(pts)), [f"{p[0]:g}" for p in pts])
+        budgets = {r["budget"] for r in rows if r["panel"] == key}
+        for b in budgets:
+            ax.axhline(b, ls=":", color="gray", lw=1)
         ax.set_xlabel(label)
         ax.set_ylabel("env steps to reach it (mean ± std, seeds)")
         ax.grid(alpha=0.3)

@@ -99,7 +99,7 @@ def write_report(
         rep.figure2 = plots.plot_figure2(records, base / "figure2.png")
         rep.files.append(base / "figure2.png")
         path = base / "figure2.csv"
-        cols = ["panel", "value", "threshold", "mean", "std", "reached", "seeds"]
+        cols = ["panel", "value", "threshold", "mean", "std", "reached", "seeds", "budget"]
         lines = [",".join(cols)] + [",".join(str(r[c]) for c in cols) for r in rep.figure2]
         atomic_write_text(path, "\n".join(lines) + "\n")
         rep.files.append(path)
