@@ -10,6 +10,18 @@ batch 64, 1000 steps before learning, τ 0.005) and Gaussian exploration noise �
 ``--demo-fraction 0`` the demos go into the online ring once (``R2ReplayBuffer``), as ``r2`` did
 before the demo mix. Every ``--eval-every`` steps it runs ``--eval-episodes`` deterministic episodes
 on an env seeded ``seed + 1_000_000`` and prints one Markdown row per evaluation.
+
+Measured 2026-12-15 on the shared 2 cores (6000 steps, 50 episodes at 2k / 4k / 6k; 45–90 s a run):
+
+| variant | seed 0 | seed 1 |
+|---|---|---|
+| ``--demo-fraction 0.5`` (R², the default here) | .00 / .08 / 1.00 | .28 / 1.00 / .00 |
+| ``--demo-fraction 0`` (demos once in the ring) | .64 / .00 / .60 | .52 / .30 / .04 |
+| ``--layer-norm`` (demo mix + LayerNorm critic) | .52 / .00 / .00 | .50 / .56 / .74 |
+
+TD3 learns the task with the demo mix (1.00 at some checkpoint on both seeds, training ζ .20 and
+.29 at 6k against .17 and .05 without the mix), but the deterministic success swings from one
+checkpoint to the next; two seeds do not separate the variants.
 """
 
 from __future__ import annotations
