@@ -285,3 +285,18 @@ def test_off_policy_learners_run_with_the_demo_mix(algo: type) -> None:
     buf = model.replay_buffer
     assert model.num_timesteps == 300 and buf.size() == 300 and buf.demo_size() == 12
     assert buf.schedule.episodes > 0 and buf.demo_buffer.schedule is buf.schedule
+
+
+def test_a_store_made_after_the_model_discounts_with_the_online_gamma() -> None:
+    for cls, kw in ((DemoMixNStepReplayBuffer, {}), (R2DemoMixNStepReplayBuffer, {"horizon": 1})):
+        rb = {"demo_fraction": 1.0, "n_steps": 3, **kw}
+        model = SAC("MlpPolicy", TaggedEnv(), gamma=0.5, policy_kwargs={"net_arch": [8]},
+                    replay_buffer_class=cls, replay_buffer_kwargs=rb)  # fmt: skip
+        add_demonstrations(model.replay_buffer, toy_demos(2, 3), relabel=False)  # no model on the stack now
+        store = model.replay_buffer.demo_buffer
+        assert store.gamma == model.replay_buffer.gamma == 0.5, cls
+        np.random.seed(0)
+        batch = model.replay_buffer.sample(32)
+        steps = batch.observations[:, 1].numpy().astype(int)
+        want = {0: 25.0, 1: 50.0, 2: 100.0}  # 100 · 0.5^(2 − step), raw rewards
+        np.testing.assert_allclose(batch.rewards[:, 0].numpy(), [want[s] for s in steps])

@@ -15,6 +15,7 @@ import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
+from r2wrap.sb3._gamma import building_model
 from r2wrap.sb3.buffer import R2BufferMixin, R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.transitions import Transitions
 
@@ -185,6 +186,12 @@ class DemoMixMixin:
             kwargs = dict(self._store_kwargs)
             if isinstance(self, R2BufferMixin):
                 kwargs["schedule"] = self.schedule
+            # The store discounts as the online part does, also when built after the model (no model
+            # in sight for the R² buffers' own look-up then): the n-step, bound or return gamma.
+            for name in ("gamma", "bound_gamma", "return_gamma"):
+                if getattr(self, name, None) is not None:
+                    kwargs.setdefault("gamma", getattr(self, name))
+                    break
             store = self.demo_store_class(
                 size, self.observation_space, self.action_space, device=self.device, n_envs=self.n_envs, **kwargs
             )
@@ -287,7 +294,18 @@ class DemoMixReplayBuffer(DemoMixMixin, ReplayBuffer):
 
 
 class DemoMixNStepReplayBuffer(DemoMixMixin, NStepReplayBuffer):
-    """SB3's ``NStepReplayBuffer`` with the demo mix: n-step sums in each part, never across the two."""
+    """SB3's ``NStepReplayBuffer`` with the demo mix: n-step sums in each part, never across the two.
+
+    Note:
+        Without ``gamma`` in ``replay_buffer_kwargs`` the n-step discount is the model's that builds
+        the buffer (SB3 passes its gamma only to its own ``NStepReplayBuffer``; 0.99 when built by hand).
+    """
+
+    def __init__(self, *args: Any, gamma: float | None = None, **kwargs: Any) -> None:
+        if gamma is None:
+            model = building_model()
+            gamma = 0.99 if model is None else float(model.gamma)  # type: ignore[attr-defined]
+        super().__init__(*args, gamma=gamma, **kwargs)
 
 
 class R2DemoMixReplayBuffer(DemoMixMixin, R2ReplayBuffer):
