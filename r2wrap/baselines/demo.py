@@ -15,7 +15,9 @@ class SACDemo(HookedSAC):
     Note:
         The baseline "SAC-Demo" of the R² paper: the demonstrations enter only as replay data (R²
         labels off), the update is SB3's SAC's. Write them with :meth:`add_demonstrations` before
-        ``learn`` (``r2wrap.baselines.build("demo", ...)`` does).
+        ``learn`` (``r2wrap.baselines.build("demo", ...)`` does). With ``demo_fraction > 0``
+        ``build`` keeps them apart in a :class:`r2wrap.sb3.DemoMixReplayBuffer` instead, a fixed
+        share of every batch (SAC-Demo with RLPD's symmetric sampling).
 
     Example:
         >>> import numpy as np
