@@ -121,6 +121,7 @@ def make_tagged_vec_env(
     r2: bool = True,
     success_reward: float = 100.0,
     schedule: Any = None,
+    gamma: float | None = None,
     autoreset_mode: str | None = None,
     **env_kwargs: Any,
 ) -> Any:
@@ -155,6 +156,8 @@ def make_tagged_vec_env(
         r2: wrap each sub-env in :class:`~r2wrap.wrapper.RewardRelabelWrapper`.
         success_reward: R, for the wrapper.
         schedule: the learner's :class:`~r2wrap.schedule.BonusSchedule`, for the wrappers' reports.
+        gamma: the learner's discount, for the wrappers' reports (None: the undiscounted bound, which
+            warns; ignored with ``schedule``).
         autoreset_mode: gymnasium's autoreset mode (gymnasium backend only).
         **env_kwargs: passed to :class:`TaggedEnv`.
 
@@ -174,6 +177,8 @@ def make_tagged_vec_env(
     wrapper_kwargs: dict[str, Any] = {"success_reward": success_reward, "terminate_on_success": True}
     if schedule is not None:
         wrapper_kwargs["schedule"] = schedule
+    elif gamma is not None:
+        wrapper_kwargs["gamma"] = gamma
     fns = [_tagged_factory(i, pats[i], r2, wrapper_kwargs, env_kwargs) for i in range(int(n_envs))]
     if backend == "sb3":
         from r2wrap._deps import require
