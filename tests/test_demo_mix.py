@@ -98,15 +98,34 @@ def test_add_demonstrations_writes_into_the_store() -> None:
     np.testing.assert_array_equal(buf.demo_buffer.rewards[:, 0], [0, 0, 100, 0, 0, 100])
 
 
-def test_a_store_that_cannot_hold_more_demos_refuses_them() -> None:
-    buf = DemoMixReplayBuffer(20, OBS, ACT, demos=toy_demos(2, 3))
-    with pytest.raises(InvalidParameterError, match="demo_buffer_size"):
-        add_demonstrations(buf, toy_demos(1, 3))
+def test_a_later_write_grows_the_store_and_keeps_the_first_demos() -> None:
+    first, second = toy_demos(2, 3), toy_demos(3, 2, seed=1, reward=50.0)
+    second.observations[:, 2] = 5.0  # tell the two sets apart
+    buf = R2DemoMixNStepReplayBuffer(20, OBS, ACT, demos=first, horizon=1, bonus=10.0, gamma=0.5, n_steps=3,
+                                     schedule_kwargs={"adaptive": False})  # fmt: skip
+    store = buf.demo_buffer
+    assert store is not None and store.buffer_size == 6 and store.full
+    add_demonstrations(buf, second)
+    grown = buf.demo_buffer
+    assert grown is not None and grown.buffer_size == 12 and grown.full and buf.demo_size() == 12
+    np.testing.assert_array_equal(grown.observations[:6, 0], first.observations)  # the first demos keep their rows
+    np.testing.assert_array_equal(grown.observations[6:, 0], second.observations)
+    np.testing.assert_array_equal(grown.raw_rewards[:, 0], [0, 0, 100, 0, 0, 100, 0, 50, 0, 50, 0, 50])
+    np.testing.assert_array_equal(grown.rewards[:, 0], [0, 10, 100, 0, 10, 100, 10, 50, 10, 50, 10, 50])
+    assert grown.schedule is buf.schedule and grown.gamma == 0.5
+    # n-step sums stay inside each demo episode, old and new: never across the boundary
+    buf.demo_fraction = 1.0
+    np.random.seed(0)
+    batch = buf.sample(64)
+    rows = {tuple(o): k for k, o in enumerate(grown.observations[:, 0].tolist())}
+    want = [0 + 0.5 * 10 + 0.25 * 100, 10 + 0.5 * 100, 100, 0 + 0.5 * 10 + 0.25 * 100, 10 + 0.5 * 100, 100,
+            10 + 0.5 * 50, 50, 10 + 0.5 * 50, 50, 10 + 0.5 * 50, 50]  # fmt: skip
+    got = batch.rewards[:, 0].numpy()
+    idx = [rows[tuple(o)] for o in batch.observations.numpy().tolist()]
+    np.testing.assert_allclose(got, [want[k] for k in idx])
     roomy = DemoMixReplayBuffer(20, OBS, ACT, demos=toy_demos(2, 3), demo_buffer_size=9)
     add_demonstrations(roomy, toy_demos(1, 3))
-    assert roomy.demo_size() == 9
-    with pytest.raises(InvalidParameterError, match="0 free"):
-        add_demonstrations(roomy, toy_demos(1, 1))
+    assert roomy.demo_size() == 9 and roomy.demo_buffer.buffer_size == 9  # it had room: not grown
 
 
 def test_demo_rewards_follow_the_one_schedule() -> None:

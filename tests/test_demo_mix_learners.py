@@ -130,3 +130,14 @@ def test_td3_and_ddpg_take_the_layernorm_critic_and_the_mix(tmp_path) -> None:
         assert isinstance(loaded.critic, LayerNormContinuousCritic) and loaded.replay_buffer.demo_size() == 6
         for a, b in zip(model.critic.parameters(), loaded.critic.parameters(), strict=True):
             np.testing.assert_array_equal(a.detach().numpy(), b.detach().numpy())
+
+
+def test_sail_store_grows_with_its_returns() -> None:
+    from r2wrap.sb3 import add_demonstrations
+
+    model, _ = build("sail", _env(), demos=toy_demos(2, 5), seed=0, hyper={**TINY, "demo_fraction": 0.5})
+    add_demonstrations(model.replay_buffer, toy_demos(1, 3, reward=50.0), relabel=False)  # SAIL: raw rewards
+    store = model.replay_buffer.demo_buffer
+    assert store.buffer_size == 13 and model.replay_buffer.demo_size() == 13
+    want = [100 * 0.95 ** (4 - k) for k in range(5)] * 2 + [50 * 0.95 ** (2 - k) for k in range(3)]
+    np.testing.assert_allclose(store.returns_base[:, 0], want, rtol=1e-6)

@@ -8,6 +8,7 @@ learner: any SB3 off-policy algorithm takes it through ``replay_buffer_class=``.
 
 from __future__ import annotations
 
+import copy
 from typing import Any, ClassVar
 
 import numpy as np
@@ -78,6 +79,23 @@ def _cat(online: Any, demo: Any) -> Any:
     return th.cat([online, demo], dim=0)
 
 
+def _grown(store: ReplayBuffer, extra: int) -> ReplayBuffer:
+    """The store with ``extra`` more rows per env after the ones it holds, which keep their place.
+
+    Every per-row array (SB3's and a mixin's: shape ``(buffer_size, n_envs, ...)``) is extended;
+    everything else (the schedule, counters, spaces) is the store's own, shared.
+    """
+    size, used = store.buffer_size + extra, store.buffer_size if store.full else store.pos
+    grown = copy.copy(store)
+    for name, value in vars(store).items():
+        if isinstance(value, np.ndarray) and value.shape[:2] == (store.buffer_size, store.n_envs):
+            wider = np.zeros((size, *value.shape[1:]), dtype=value.dtype)
+            wider[: store.buffer_size] = value
+            setattr(grown, name, wider)
+    grown.buffer_size, grown.pos, grown.full = size, used, False
+    return grown
+
+
 class DemoMixMixin:
     """Keeps demonstrations in a store of their own and draws a fixed share of every batch from it.
 
@@ -97,7 +115,7 @@ class DemoMixMixin:
         buffer from them on load, so the demos are written again then. ``save_replay_buffer`` /
         ``load_replay_buffer`` pickle the store with the online data. The store is sized to the
         demos written first (or ``demo_buffer_size`` transitions, if larger); a later write that does
-        not fit is refused rather than overwriting demos.
+        not fit grows it (the demos already there keep their rows), so no demo is ever overwritten.
 
         With an R² buffer the store shares the online buffer's schedule (ζ counts online episodes
         only, one bonus b·(1−ζ) for both): before each demo sample the store is pointed at the
@@ -171,11 +189,7 @@ class DemoMixMixin:
 
     # -- the store ---------------------------------------------------------------------------------
     def demo_store(self, demos: Any) -> tuple[ReplayBuffer, Transitions]:
-        """The buffer ``add_demonstrations`` writes ``demos`` into (made on first use), and the demos.
-
-        Raises:
-            InvalidParameterError: the store has no room left for them (the demos are never overwritten).
-        """
+        """The buffer ``add_demonstrations`` writes ``demos`` into (made on first use, grown to fit), and the demos."""
         from r2wrap.sb3.demos import as_transitions
 
         t = as_transitions(demos)
@@ -199,11 +213,8 @@ class DemoMixMixin:
             return store, t
         free = 0 if store.full else store.buffer_size - store.pos
         if rows > free:
-            raise InvalidParameterError(
-                f"{len(t)} more demonstration transitions need {rows} rows per env; the demo store has {free} "
-                f"free (of {store.buffer_size}). Pass all demos at once, or demo_buffer_size= large enough "
-                "(in replay_buffer_kwargs)"
-            )
+            store = _grown(store, rows - free)
+            self.demo_buffer = store
         return store, t
 
     def after_demonstrations(self, demos: Transitions) -> None:
