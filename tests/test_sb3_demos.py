@@ -152,7 +152,7 @@ def test_bad_input_writes_nothing() -> None:
         add_demonstrations(buf, demos, horizon=0)
     with pytest.raises(InvalidParameterError, match=r"`bonus` \(b\) should be a finite number >= 0. Received -1"):
         add_demonstrations(buf, demos, bonus=-1.0)
-    with pytest.raises(InvalidParameterError, match="Received DictReplayBuffer"):
+    with pytest.raises(SpaceMismatchError, match=r"observations \(3,\) vs the buffer's \{'o': \(3,\)\}"):
         add_demonstrations(DictReplayBuffer(10, gym.spaces.Dict({"o": OBS}), ACT), demos)
     assert buf.pos == 0 and not buf.full
     np.testing.assert_array_equal(buf.observations, before)

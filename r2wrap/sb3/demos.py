@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
 from r2wrap.bound import check_bonus, default_bonus, validate_horizon
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
@@ -25,14 +26,48 @@ def as_transitions(demos: Any) -> Transitions:
     return to_transitions(demos, bonus=0.0)
 
 
+def _shapes(obs: Any) -> Any:
+    """The shape of each demo observation; with Dict observations a dict key -> shape."""
+    names = getattr(obs.dtype, "names", None)  # Dict demos: a structured array, a field per key
+    if names:
+        return {key: tuple(obs[key].shape[1:]) for key in sorted(names)}
+    return tuple(obs.shape[1:])
+
+
 def _check_spaces(buffer: ReplayBuffer, demos: Transitions) -> None:
-    obs_shape, act_shape = tuple(demos.observations.shape[1:]), tuple(demos.actions.shape[1:])
-    want_obs, want_act = tuple(buffer.obs_shape), (buffer.action_dim,)
+    obs_shape, act_shape = _shapes(demos.observations), tuple(demos.actions.shape[1:])
+    want = buffer.obs_shape  # a DictReplayBuffer's is a dict key -> shape
+    want_obs = {k: tuple(v) for k, v in sorted(want.items())} if isinstance(want, dict) else tuple(want)
+    want_act = (buffer.action_dim,)
     if obs_shape != want_obs or act_shape != want_act:
         raise SpaceMismatchError(
             f"demonstrations do not match the buffer: observations {obs_shape} vs the buffer's {want_obs}, "
             f"actions {act_shape} vs the buffer's {want_act}"
         )
+
+
+def _write_observations(store: Any, values: Any, idx: np.ndarray, rows: np.ndarray) -> None:
+    if isinstance(store, dict):  # DictReplayBuffer: one array per key, a field of the demos' structured array
+        for key, arr in store.items():
+            arr[rows] = values[key][idx].reshape(arr[rows].shape)
+    else:
+        store[rows] = np.asarray(values)[idx].reshape(store[rows].shape)
+
+
+def _her_episodes(buffer: HerReplayBuffer, rows: np.ndarray, idx: np.ndarray, steps: np.ndarray) -> None:
+    """Register the demo rows as HER episodes (HER samples only rows of an episode it knows the length of).
+
+    A column's episode is a run of consecutive transitions of one demo episode; a run ends after an
+    episode's last transition or where ``demo_layout`` cuts the column.
+    """
+    for c in range(idx.shape[1]):
+        col = idx[:, c]
+        new = np.ones(len(col), dtype=bool)
+        new[1:] = (steps[col[:-1]] == 0) | (col[1:] != col[:-1] + 1)
+        run, first = np.cumsum(new) - 1, np.flatnonzero(new)
+        buffer.ep_start[rows, c] = rows[first][run]
+        buffer.ep_length[rows, c] = np.diff(np.append(first, len(col)))[run]
+    buffer._current_ep_start[:] = (rows[-1] + 1) % buffer.buffer_size
 
 
 def demo_layout(n: int, n_envs: int) -> np.ndarray:
@@ -77,7 +112,12 @@ def add_demonstrations(
         before ``learn()`` or between episodes: the bonus of an episode running across the write is
         skipped. A buffer that keeps more per transition (the SAIL/STIR² return buffers' G_t) fills
         it here too, so this and the learners' ``model.add_demonstrations`` give the same buffer.
-        Dict observations (``DictReplayBuffer``) are not supported yet.
+        Dict observations (Fetch; a structured array with a field per key, as
+        :func:`r2wrap.datasets.to_transitions` gives them) go key by key into a ``DictReplayBuffer``,
+        an :class:`r2wrap.sb3.R2DictReplayBuffer` or SB3's ``HerReplayBuffer``. Into a
+        ``HerReplayBuffer`` each demonstration episode is also registered as a HER episode, so HER
+        relabels its goals too: those virtual transitions get ``compute_reward``'s reward and no
+        bonus, as online ones do.
 
     Example:
         >>> import gymnasium as gym
@@ -112,10 +152,10 @@ def add_demonstrations(
     store = getattr(buffer, "demo_store", None)
     if callable(store):  # a demo-mixing buffer keeps its demonstrations apart (r2wrap/sb3/demo_mix.py)
         buffer, demos = store(demos)
-    if not isinstance(buffer, ReplayBuffer) or isinstance(buffer, DictReplayBuffer):
+    if not isinstance(buffer, ReplayBuffer):
         raise InvalidParameterError(
-            "`buffer` should be an SB3 ReplayBuffer with array observations (ReplayBuffer, NStepReplayBuffer, "
-            f"R2ReplayBuffer, R2NStepReplayBuffer). Received {type(buffer).__name__}"
+            "`buffer` should be an SB3 ReplayBuffer (ReplayBuffer, DictReplayBuffer, HerReplayBuffer, "
+            f"NStepReplayBuffer or an R2 buffer). Received {type(buffer).__name__}"
         )
     r2_horizon = buffer.horizon if isinstance(buffer, R2BufferMixin) else None
     is_r2 = r2_horizon is not None
@@ -164,8 +204,8 @@ def add_demonstrations(
     cut[-1] = steps[idx[-1]] != 0
 
     rows = (buffer.pos + np.arange(rows_needed)) % buffer.buffer_size
-    buffer.observations[rows] = np.asarray(t.observations)[idx].reshape(buffer.observations[rows].shape)
-    buffer.next_observations[rows] = np.asarray(t.next_observations)[idx].reshape(buffer.observations[rows].shape)
+    _write_observations(buffer.observations, t.observations, idx, rows)
+    _write_observations(buffer.next_observations, t.next_observations, idx, rows)
     buffer.actions[rows] = np.asarray(t.actions)[idx].reshape(buffer.actions[rows].shape)
     buffer.dones[rows] = (terminal | timeout)[idx] | cut
     buffer.timeouts[rows] = timeout[idx] | cut
@@ -177,6 +217,8 @@ def add_demonstrations(
         labelled = raw.copy()
         labelled[mask] = (0.0 if m == "replace" else labelled[mask]) + b
         buffer.rewards[rows] = labelled[idx]
+    if isinstance(buffer, HerReplayBuffer):
+        _her_episodes(buffer, rows, idx, steps)
     buffer.full = buffer.full or buffer.pos + rows_needed >= buffer.buffer_size
     buffer.pos = int((buffer.pos + rows_needed) % buffer.buffer_size)
     written = getattr(buffer, "_demonstrations_written", None)
