@@ -13,12 +13,14 @@ require("stable_baselines3")
 from r2wrap.sb3.boundaries import abandon_episodes  # noqa: E402
 from r2wrap.sb3.buffer import R2BufferMixin, R2DictReplayBuffer, R2NStepReplayBuffer, R2ReplayBuffer  # noqa: E402
 from r2wrap.sb3.callback import R2Callback  # noqa: E402
-from r2wrap.sb3.demo_mix import DemoMixReplayBuffer, R2DemoMixReplayBuffer  # noqa: E402, F401 (issue 12)
+from r2wrap.sb3.demo_mix import DemoMixReplayBuffer, R2DemoMixReplayBuffer  # noqa: E402
 from r2wrap.sb3.demos import add_demonstrations  # noqa: E402
 
 __all__ = [
+    "DemoMixReplayBuffer",
     "R2BufferMixin",
     "R2Callback",
+    "R2DemoMixReplayBuffer",
     "R2DictReplayBuffer",
     "R2NStepReplayBuffer",
     "R2ReplayBuffer",

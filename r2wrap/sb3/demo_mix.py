@@ -17,6 +17,7 @@ from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
 from r2wrap.sb3._gamma import building_model
+from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.sb3.buffer import R2BufferMixin, R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.transitions import Transitions
 
@@ -268,7 +269,7 @@ class DemoMixMixin:
         return batch
 
 
-class DemoMixReplayBuffer(DemoMixMixin, ReplayBuffer):
+class DemoMixReplayBuffer(DemoMixMixin, EpisodeBoundaryMixin, ReplayBuffer):
     """SB3's ``ReplayBuffer`` with the demonstrations kept apart and ``demo_fraction`` of every batch.
 
     Note:
@@ -304,7 +305,7 @@ class DemoMixReplayBuffer(DemoMixMixin, ReplayBuffer):
     """
 
 
-class DemoMixNStepReplayBuffer(DemoMixMixin, NStepReplayBuffer):
+class DemoMixNStepReplayBuffer(DemoMixMixin, EpisodeBoundaryMixin, NStepReplayBuffer):
     """SB3's ``NStepReplayBuffer`` with the demo mix: n-step sums in each part, never across the two.
 
     Note:
