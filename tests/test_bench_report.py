@@ -160,8 +160,12 @@ def test_figure2_points_by_hand(tmp_path: Path) -> None:
 
 def test_report_reads_any_folder_of_run_folders(tmp_path: Path) -> None:
     """Without bench.json (an `r2wrap compare` folder): runs found by their config.yaml; through the CLI."""
-    for method, seed in (("sac", 0), ("r2", 0)):
-        folder = tmp_path / f"{method}-seed{seed}"
+    for method, seed, folder_name in (
+        ("sac", 0, "sac-seed0"),
+        ("r2", 0, "r2-seed0"),
+        ("sac", 0, "sac-fixedgoal-seed0"),
+    ):
+        folder = tmp_path / folder_name
         _write_run(folder, CURVES[("a", "t1", 0)] if method == "r2" else [0] * 5)
         (folder / "config.yaml").write_text(f"options:\n  task: t1\n  method: {method}\n  seed: {seed}\n")
     from r2wrap.cli.main import main
@@ -169,4 +173,5 @@ def test_report_reads_any_folder_of_run_folders(tmp_path: Path) -> None:
     assert main(["bench", "report", str(tmp_path), "--reps", "50", "--baseline", "sac"]) == 0
     table = (tmp_path / "table1.md").read_text()
     assert "| sac | 0.00 ± 0.00 / 0 ± 0 (1) |" in table and "| r2 | 1.00 ± 0.00 / 3000 ± 0 (1) |" in table
+    assert "| sac variant=fixedgoal | 0.00 ± 0.00 / 0 ± 0 (1) |" in table  # a tagged recipe keeps its own row
     assert "P(better than sac)" in (tmp_path / "aggregate.md").read_text()

@@ -185,16 +185,16 @@ def _discover(base: Path) -> list[dict[str, Any]]:
     out = []
     for cfg in sorted(base.rglob("config.yaml")):
         options = load_yaml(cfg).get("options", {})
-        if "task" in options:
-            name = str(cfg.parent.relative_to(base))
-            out.append(
-                {
-                    "name": name,
-                    "task": options["task"],
-                    "method": options.get("method", "?"),
-                    "seed": options.get("seed", 0),
-                }
-            )
+        if "task" not in options:
+            continue
+        method, seed = str(options.get("method", "?")), int(options.get("seed", 0))
+        entry = {"name": str(cfg.parent.relative_to(base)), "task": options["task"], "method": method, "seed": seed}
+        # `<method>-<variant>-seed<N>` (a tagged recipe): the variant keeps its own row
+        folder = cfg.parent.name
+        head, tail = f"{method}-", f"-seed{seed}"
+        if folder.startswith(head) and folder.endswith(tail) and len(folder) > len(head) + len(tail):
+            entry["settings"] = {"variant": folder[len(head) : -len(tail)]}
+        out.append(entry)
     return out
 
 
