@@ -14,6 +14,7 @@ from r2wrap.bound import check_bonus, max_bonus
 from r2wrap.episodes import Episode, EpisodeEnd, EpisodeRelabeler, episode_end
 from r2wrap.errors import (
     BonusAboveBoundError,
+    CorruptDatasetError,
     DependencyNotInstalled,
     InvalidParameterError,
     MissingSuccessSignalError,
@@ -32,6 +33,7 @@ __all__ = [
     "SUCCESS_KEYS",
     "BonusAboveBoundError",
     "BonusSchedule",
+    "CorruptDatasetError",
     "DependencyNotInstalled",
     "Episode",
     "EpisodeEnd",
