@@ -156,9 +156,38 @@ def _from_sb3_buffer(buffer: Any, obs_key: str | None) -> _Rows:
     return rows
 
 
+def _from_torchrl_buffer(buffer: Any, obs_key: str | None) -> _Rows:
+    # A TorchRL replay buffer (duck-typed: no torchrl import here). r2wrap.torchrl.R2ReplayBuffer adds
+    # its bonus at sample time, so its `labelled_rewards()` is what a sample would read; a plain
+    # TensorDictReplayBuffer holds the rewards as written.
+    n = len(buffer)
+    if n == 0:
+        return _Rows(np.zeros((0, 3), np.int64), np.zeros(0), [])
+    stored = buffer.storage[:n]
+    stored = stored.reshape(-1)  # a buffer fed [n_envs, T] batches unflattened stores rows of shape [T]
+    key = obs_key or "observation"
+    if key not in stored.keys():
+        raise InvalidParameterError(
+            f"`obs_key` {key!r} is not a key of the stored transitions. Received keys {sorted(map(str, stored.keys()))}"
+        )
+    obs = stored.get(key).cpu().numpy()
+    if hasattr(buffer, "labelled_rewards"):
+        rewards = buffer.labelled_rewards().cpu().numpy()
+    else:
+        rewards = stored.get(("next", "reward")).reshape(-1).cpu().numpy()
+    tags = _tags(obs, f"storage[{key!r}]")
+    return _Rows(tags, np.asarray(rewards, dtype=np.float64).reshape(-1), [f"storage[{i}]" for i in range(len(tags))])
+
+
+def _is_torchrl_buffer(source: Any) -> bool:
+    return all(hasattr(source, a) for a in ("storage", "extend", "sample")) and not hasattr(source, "buffer_size")
+
+
 def _rows(source: Any, obs_key: str | None) -> _Rows:
     if hasattr(source, "buffer_size") and hasattr(source, "pos") and hasattr(source, "full"):
         return _from_sb3_buffer(source, obs_key)
+    if _is_torchrl_buffer(source):
+        return _from_torchrl_buffer(source, obs_key)
     if isinstance(source, Sequence) and not isinstance(source, str | bytes):
         items = list(source)
         if all(hasattr(e, "fields") and hasattr(e, "rewards") for e in items):
@@ -248,7 +277,9 @@ def assert_relabelled(
         transition is caught. ``source`` may be a :class:`~r2wrap.transitions.Transitions`, a
         mapping with ``observations`` and ``rewards`` (and optionally ``steps_to_end``,
         ``success``), a list of :class:`~r2wrap.episodes.Episode` (with an ``obs`` field), or an SB3
-        ``ReplayBuffer`` / ``DictReplayBuffer`` (the ``pos`` / ``full`` part that holds data);
+        ``ReplayBuffer`` / ``DictReplayBuffer`` (the ``pos`` / ``full`` part that holds data), or a
+        TorchRL replay buffer (:class:`r2wrap.torchrl.R2ReplayBuffer`: its rewards with the bonus now;
+        a plain ``TensorDictReplayBuffer``: ``("next", "reward")`` as stored);
         ``steps_to_end`` and ``success`` are checked too where the source has them.
 
     Example:
