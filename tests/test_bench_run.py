@@ -16,6 +16,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from r2wrap.errors import InvalidParameterError
+
 pytest.importorskip("stable_baselines3")
 
 from r2wrap.bench.grid import expand_grid
@@ -133,13 +135,16 @@ def test_a_folder_holding_other_settings_is_refused_not_overwritten(local_grid: 
     run_grid(expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lambda _m: None)
 
 
-@pytest.mark.slow  # about 30 s on 2 loaded cores: Ray starts (~10 s) and each worker imports torch and SB3
+# In the default suite (issue 9): about 13 s on 2 idle cores, 30-60 s on loaded ones (Ray starts in ~10 s
+# and each worker imports torch and SB3). Skipped only when Ray cannot start a local instance.
 def test_ray_gives_the_same_results_as_the_local_pool(local_grid: Path, tmp_path: Path) -> None:
     ray = pytest.importorskip("ray")
     out = tmp_path / "ray"
     try:
         outcome = run_grid(expand_grid(_grid()), out, executor="ray", jobs=2, progress=False, echo=lambda _m: None)
-    except Exception as exc:  # pragma: no cover - depends on the machine
+    except InvalidParameterError as exc:  # pragma: no cover - depends on the machine
+        if "cannot start or join Ray" not in str(exc):
+            raise
         if ray.is_initialized():
             ray.shutdown()
         pytest.skip(f"Ray could not start a local instance here: {exc}")
