@@ -5,7 +5,7 @@
 # played (`expert success rate S (kept/played)` in the output). The datasets are not shipped (about
 # 3 MB each); train with `--demos r2wrap/metaworld-<task>/expert-v0 --set demo_episodes=3` (or 10).
 #   bash benchmarks/hard_task_datasets.sh              # to $MINARI_DATASETS_PATH, else ~/.minari/datasets
-#   OUT=/tmp/datasets bash benchmarks/hard_task_datasets.sh
+#   OUT=some/folder bash benchmarks/hard_task_datasets.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 R2WRAP=${R2WRAP:-.venv/bin/r2wrap}

@@ -94,8 +94,9 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
         print(f"FAILED ({proc.returncode}) {task} {method} seed {seed}", flush=True)
         return False
     dest.mkdir(parents=True, exist_ok=True)
-    for name in KEPT:
-        shutil.copy2(run_dir / name, dest / name)
+    for name in KEPT:  # paths relative to the repository: the committed copy names no machine's folders
+        text = (run_dir / name).read_text().replace(f"{ROOT}/", "").replace(str(args.source.resolve()), ".")
+        (dest / name).write_text(text)
     (dest / "source.txt").write_text(
         f"{source_commit(args.source)}\nsets: {args.sets}\nenv options: {args.env_options}\n"
     )

@@ -9,7 +9,7 @@ options:
   eval_episodes: 50
   eval_seed: null
   checkpoint_every: 2500
-  run_dir: /work/main/runs/table1/reach-v3/r2-seed2
+  run_dir: runs/table1/reach-v3/r2-seed2
   hyper: {}
   env_options: {}
   progress: false
