@@ -15,7 +15,9 @@ work in progress in this tree never reaches a run; the copied ``source.txt`` nam
     python benchmarks/table1.py --list          # what is done and what is queued
 
 The paper's budgets (Table 1 of Bujalance & Moutarde 2023, the largest "iterations to converge" of
-each Meta-World row): reach 25k, button-press 25k, drawer-close 15k, sweep-into 50k steps.
+each Meta-World row): reach 25k, button-press 25k, drawer-close 15k, sweep-into 50k steps. The RLBench
+rows run as the PyBullet tasks (``pybullet-reach-target-v0`` ...) at 15k steps, less than the paper's
+70k–300k: see ``PYBULLET_BUDGETS`` for why.
 ``--env-option num_goals=1 --env-option goal_seed=0 --tag -fixedgoal`` runs the fixed-goal form.
 ``benchmarks/table1_report.py`` writes the table.
 """
@@ -34,8 +36,31 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "table1"
 BUDGETS = {"reach-v3": 25_000, "button-press-v3": 25_000, "drawer-close-v3": 15_000, "sweep-into-v3": 50_000}
+#: The paper's RLBench rows, rebuilt in PyBullet (``r2wrap.tasks.pybullet``). The paper's budgets
+#: (70k–300k steps to converge) would take 2 cores 15–60 minutes per run and 27–108 hours for the 108
+#: runs; the PyBullet tasks are also shorter than RLBench's (the experts succeed in 12–41 of 100
+#: steps), so they run at 15k steps, the Meta-World drawer-close budget. Folder names drop the slash.
+PYBULLET_BUDGETS = {
+    "pybullet-reach-target-v0": 15_000,
+    "pybullet-push-button-v0": 15_000,
+    "pybullet-flip-switch-v0": 15_000,
+    "pybullet-slide-block-v0": 15_000,
+}
+BUDGETS.update(PYBULLET_BUDGETS)
 METHODS = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd")
 KEPT = ("curve.csv", "summary.json", "config.yaml")
+
+
+def env_id(task: str) -> str:
+    """``reach-v3`` → ``metaworld/reach-v3``; ``pybullet-reach-target-v0`` → ``pybullet/reach-target-v0``."""
+    if task.startswith("pybullet-"):
+        return "pybullet/" + task.removeprefix("pybullet-")
+    return f"metaworld/{task}"
+
+
+def demos_id(task: str) -> str:
+    """The task's shipped 100-episode expert dataset."""
+    return f"r2wrap/{task}/expert-v0" if task.startswith("pybullet-") else f"r2wrap/metaworld-{task}/expert-v0"
 
 
 def result_dir(task: str, method: str, seed: int, tag: str = "") -> Path:
@@ -74,11 +99,11 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
     else:
         if run_dir.exists():
             shutil.rmtree(run_dir)
-        cmd += [f"metaworld/{task}", "--method", method, "--seed", str(seed), "--steps", str(steps)]
+        cmd += [env_id(task), "--method", method, "--seed", str(seed), "--steps", str(steps)]
         cmd += ["--run-dir", str(run_dir), "--eval-every", "2500", "--eval-episodes", "50"]
         cmd += ["--checkpoint-every", "2500"]
         if method != "sac":
-            cmd += ["--demos", f"r2wrap/metaworld-{task}/expert-v0"]
+            cmd += ["--demos", demos_id(task)]
         for s in args.sets:
             cmd += ["--set", s]
         for o in args.env_options:
@@ -106,7 +131,7 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default=",".join(BUDGETS), help="comma-separated (default: the four paper tasks)")
+    p.add_argument("--tasks", default=",".join(BUDGETS), help="comma-separated (default: the four Meta-World and the four PyBullet rows)")
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated, run in this order")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument(

@@ -22,9 +22,47 @@ import numpy as np
 from r2wrap.bench import iterations_to_converge
 
 RESULTS = Path(__file__).resolve().parent / "results" / "table1"
-TASKS = ("reach-v3", "button-press-v3", "drawer-close-v3", "sweep-into-v3")
-#: Table 1 of Bujalance & Moutarde (2023), Meta-World rows: (final success, iterations to converge).
+TASKS = (
+    "reach-v3",
+    "button-press-v3",
+    "drawer-close-v3",
+    "sweep-into-v3",
+    "pybullet-reach-target-v0",
+    "pybullet-push-button-v0",
+    "pybullet-flip-switch-v0",
+    "pybullet-slide-block-v0",
+)
+#: Table 1 of Bujalance & Moutarde (2023): (final success, iterations to converge). The RLBench rows
+#: stand beside our PyBullet rebuilds of the same tasks, run at 15k steps (the paper: 70k–300k).
 PAPER = {
+    "pybullet-reach-target-v0": {
+        "demo": (1.0, 95e3),
+        "bc": (1.0, 95e3),
+        "sail": (1.0, 90e3),
+        "fd": (1.0, 70e3),
+        "r2": (1.0, 70e3),
+    },
+    "pybullet-push-button-v0": {
+        "demo": (0.60, 170e3),
+        "bc": (0.70, 170e3),
+        "sail": (0.95, 140e3),
+        "fd": (0.95, 140e3),
+        "r2": (0.95, 140e3),
+    },
+    "pybullet-flip-switch-v0": {
+        "demo": (0.40, 160e3),
+        "bc": (0.80, 160e3),
+        "sail": (0.90, 160e3),
+        "fd": (0.95, 120e3),
+        "r2": (0.90, 120e3),
+    },
+    "pybullet-slide-block-v0": {
+        "demo": (0.75, 300e3),
+        "bc": (0.75, 300e3),
+        "sail": (0.80, 300e3),
+        "fd": (0.80, 300e3),
+        "r2": (0.75, 300e3),
+    },
     "sweep-into-v3": {
         "demo": (0.0, 50e3),
         "bc": (0.40, 50e3),
@@ -121,7 +159,8 @@ def plot(task: str) -> Path | None:
     ax.set_ylabel("success rate (deterministic policy, 50 episodes)")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
-    ax.set_title(f"metaworld/{task} — mean over seeds, shaded min–max", fontsize=9)
+    name = task.replace("pybullet-", "pybullet/", 1) if task.startswith("pybullet-") else f"metaworld/{task}"
+    ax.set_title(f"{name} — mean over seeds, shaded min–max", fontsize=9)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     out = RESULTS / f"{task}.png"
@@ -137,7 +176,9 @@ def main() -> int:
         "(`r2wrap.bench.iterations_to_converge`: the first evaluation from which the 3-evaluation running mean "
         "stays within 0.05 of its value at the last evaluation), "
         "mean over the seeds present. Paper: Table 1 of Bujalance & Moutarde (2023). "
-        "A `-fixedgoal` suffix: the fixed-goal form (`num_goals=1, goal_seed=0`).\n\n" + table() + "\n"
+        "A `-fixedgoal` suffix: the fixed-goal form (`num_goals=1, goal_seed=0`). "
+        "The `pybullet-*` rows are our PyBullet rebuilds of the paper's RLBench tasks at 15k steps; their "
+        "paper column is the RLBench row (70k–300k steps).\n\n" + table() + "\n"
     )
     (RESULTS / "TABLE1.md").write_text(text)
     print(text)
