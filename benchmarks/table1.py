@@ -131,7 +131,7 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default=",".join(BUDGETS), help="comma-separated (default: the four Meta-World and the four PyBullet rows)")
+    p.add_argument("--tasks", default=",".join(BUDGETS), help="comma-separated (default: all eight rows)")
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated, run in this order")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument(
