@@ -1,0 +1,218 @@
+"""FetchPush: SAC + HER against SAC + HER + R² + demonstrations (issue 11), 3 seeds.
+
+Both learners are SB3's SAC with ``MultiInputPolicy`` and SB3's ``HerReplayBuffer`` (4 future goals
+per real transition) on ``r2wrap.make_env("robotics/FetchPush-v4")`` (R = 100 on the success step,
+the episode ends there, the 50-step limit truncates). ``her-r2`` adds what the README's "R² + HER"
+describes: the 100 expert episodes of ``r2wrap/robotics-FetchPush-v4/expert-v0`` written into the HER
+buffer with their R² labels (``r2wrap.sb3.add_demonstrations``, the bonus on the L = 5 steps before
+each real success; HER relabels their goals too, without bonus), and ``R2Callback`` relabelling the
+agent's own real successes. Nothing else differs: same seed, nets, learning rate, budget.
+
+The recipe (SB3-zoo's HER settings for Fetch, scaled to 2 CPU cores): [256, 256] nets, batch 256,
+lr 1e-3, γ 0.95, τ 0.05, 1000 steps before learning, one gradient step per env step. Every
+``--eval-every`` steps the deterministic policy plays ``--eval-episodes`` fresh episodes (env seed
+``10_000 + seed``). A run writes ``curve.csv`` and ``summary.json`` to
+``benchmarks/results/fetch_her/<method>-seed<seed>/`` when it ends; a finished run is never run
+again, an interrupted one starts over (a run is a few minutes). The dataset is built on first use
+under ``runs/fetch_her/datasets`` (the expert: 100/100 on seeds 0–99, about 20 s).
+
+    python benchmarks/fetch_her.py --seeds 0,1,2                    # both methods, 20k steps
+    python benchmarks/fetch_her.py --methods her-r2 --seeds 1 --steps 30000
+    python benchmarks/fetch_her.py --report                          # table + PNG from what is there
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import statistics
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results" / "fetch_her"
+DATASETS = ROOT / "runs" / "fetch_her" / "datasets"
+TASK = "robotics/FetchPush-v4"
+METHODS = ("her", "her-r2")
+FIELDS = ("step", "success_rate", "successes", "episodes", "mean_length", "train_success_100", "bonus")
+
+
+def _demos() -> Any:
+    os.environ.setdefault("MINARI_DATASETS_PATH", str(DATASETS))
+    from r2wrap.datasets import build_dataset, dataset_id, load, to_transitions
+    from r2wrap.datasets.location import dataset_dir
+
+    if dataset_dir(dataset_id(TASK)) is None:
+        DATASETS.mkdir(parents=True, exist_ok=True)
+        build_dataset(TASK, episodes=100, seed=0, out=DATASETS, progress=False)
+    return to_transitions(load(dataset_id(TASK)))
+
+
+def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int) -> Path:
+    """Train one learner, evaluating as it goes; returns the result folder."""
+    import torch
+    from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+    from r2wrap.sb3 import R2Callback, add_demonstrations
+    from r2wrap.tasks import make_env
+    from r2wrap.training.evaluation import evaluate_success
+
+    torch.set_num_threads(1)
+    out = RESULTS / f"{method}-seed{seed}"
+    env = make_env(TASK, seed=seed, gamma=0.95)
+    eval_env = make_env(TASK, seed=10_000 + seed, gamma=0.95)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+        learning_rate=1e-3,
+        buffer_size=200_000,
+        learning_starts=1000,
+        batch_size=256,
+        tau=0.05,
+        gamma=0.95,
+        policy_kwargs={"net_arch": [256, 256]},
+        seed=seed,
+        verbose=0,
+    )
+    callbacks: list[BaseCallback] = []
+    r2: R2Callback | None = None
+    if method == "her-r2":
+        add_demonstrations(model.replay_buffer, _demos(), horizon=5, gamma=0.95)
+        r2 = R2Callback(horizon=5)
+        callbacks.append(r2)
+    rows: list[dict[str, Any]] = []
+    wins: list[bool] = []
+
+    def evaluate(step: int) -> None:
+        res = evaluate_success(lambda o: model.predict(o, deterministic=True)[0], eval_env, eval_episodes)
+        bonus = round(r2.schedule.value, 4) if r2 is not None else ""
+        rows.append(
+            {
+                "step": step,
+                "success_rate": res["success_rate"],
+                "successes": res["successes"],
+                "episodes": eval_episodes,
+                "mean_length": res["mean_length"],
+                "train_success_100": round(statistics.fmean(wins[-100:]), 3) if wins else 0.0,
+                "bonus": bonus,
+            }
+        )
+        print(f"{method} seed {seed} step {step}: eval {res['success_rate']:.2f}", flush=True)
+
+    class Eval(BaseCallback):
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    wins.append(bool(info.get("is_success", False)) and not info.get("TimeLimit.truncated", False))
+            if self.num_timesteps % eval_every == 0:
+                evaluate(self.num_timesteps)
+            return True
+
+    start = time.perf_counter()
+    evaluate(0)
+    model.learn(steps, callback=CallbackList([*callbacks, Eval()]))
+    wall = time.perf_counter() - start
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "curve.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    summary = {
+        "task": TASK,
+        "method": method,
+        "seed": seed,
+        "steps": steps,
+        "final_success_rate": rows[-1]["success_rate"],
+        "mean_success_last_3": statistics.fmean(r["success_rate"] for r in rows[-3:]),
+        "best_success_rate": max(r["success_rate"] for r in rows),
+        "wall_time_s": round(wall, 1),
+        "env_steps_per_s": round(steps / wall, 1),
+        "eval_episodes": eval_episodes,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return out
+
+
+def report() -> str:
+    """A Markdown table (mean ± std of the final and last-3 success over seeds) and ``fetch_push.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    lines = [
+        "| method | seeds | final ± std | last-3 mean | best | per-seed final | steps/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    for method in METHODS:
+        folders = sorted(RESULTS.glob(f"{method}-seed*/summary.json"))
+        if not folders:
+            continue
+        sums = [json.loads(p.read_text()) for p in folders]
+        curves = []
+        for p in folders:
+            with open(p.parent / "curve.csv") as f:
+                curves.append([(int(r["step"]), float(r["success_rate"])) for r in csv.DictReader(f)])
+        finals = [s["final_success_rate"] for s in sums]
+        lines.append(
+            f"| `{method}` | {len(sums)} | {np.mean(finals):.2f} ± {np.std(finals):.2f} | "
+            f"{np.mean([s['mean_success_last_3'] for s in sums]):.2f} | "
+            f"{np.mean([s['best_success_rate'] for s in sums]):.2f} | "
+            f"{', '.join(f'{x:.2f}' for x in finals)} | {np.mean([s['env_steps_per_s'] for s in sums]):.0f} |"
+        )
+        steps = sorted(set.intersection(*(set(x for x, _ in c) for c in curves)))
+        rates = np.array([[dict(c)[x] for x in steps] for c in curves])
+        (line,) = ax.plot(steps, rates.mean(axis=0), lw=2, label=f"{method} ({len(curves)} seeds)")
+        ax.fill_between(steps, rates.min(axis=0), rates.max(axis=0), color=line.get_color(), alpha=0.15)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("success rate (deterministic policy)")
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{TASK}: SAC + HER vs SAC + HER + R² + demos — mean, shaded min–max", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    fig.savefig(RESULTS / "fetch_push.png")
+    plt.close(fig)
+    text = "\n".join(lines)
+    (RESULTS / "TABLE.md").write_text(
+        f"# {TASK}, generated by `python benchmarks/fetch_her.py --report`\n\n{text}\n\n![](fetch_push.png)\n"
+    )
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--methods", default=",".join(METHODS))
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--steps", type=int, default=20_000)
+    p.add_argument("--eval-every", type=int, default=2500)
+    p.add_argument("--eval-episodes", type=int, default=50)
+    p.add_argument("--report", action="store_true", help="only write TABLE.md and the PNG")
+    args = p.parse_args(argv)
+    if not args.report:
+        warnings.filterwarnings("ignore", category=UserWarning)
+        for seed in (int(s) for s in args.seeds.split(",")):
+            for method in args.methods.split(","):
+                if method not in METHODS:
+                    p.error(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
+                if (RESULTS / f"{method}-seed{seed}" / "summary.json").exists():
+                    continue
+                done = run(method, seed, args.steps, args.eval_every, args.eval_episodes)
+                print(f"wrote {done.relative_to(ROOT)}", flush=True)
+    print(report())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
