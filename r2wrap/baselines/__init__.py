@@ -14,6 +14,9 @@ stir2     ``STIR2``    R² + n-step + BC + SAIL, each weight configurable
 bconly    ``BCOnly``   behaviour cloning on the demos alone, no env step (the floor)
 rlpd      ``RLPD``     RLPD (Ball et al. 2023): 50/50 demo mix, LayerNorm critic, critic ensemble
                        with a min over 2 random target critics, several critic updates per step
+ibrl      ``IBRL``     IBRL (Hu et al. 2023) on SAC-R² with r2's demo mix: a frozen BC policy
+                       proposes an action beside the actor's; the critics pick, acting and in
+                       the TD target
 ========  ===========  ==========================================================================
 
 Every method also takes the shared recipe settings, each its own key of :func:`defaults`:
@@ -32,6 +35,7 @@ from typing import Any
 from r2wrap.baselines.registry import METHODS, build, defaults, method_keys
 
 __all__ = [
+    "IBRL",
     "METHODS",
     "RLPD",
     "SACBC",
@@ -53,6 +57,7 @@ _LAZY = {
     "STIR2": "r2wrap.baselines.stir2",
     "BCOnly": "r2wrap.baselines.bconly",
     "RLPD": "r2wrap.baselines.rlpd",
+    "IBRL": "r2wrap.baselines.ibrl",
 }
 
 

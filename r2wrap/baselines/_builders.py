@@ -19,6 +19,7 @@ from r2wrap.baselines.bc import SACBC  # noqa: E402
 from r2wrap.baselines.bconly import BCOnly  # noqa: E402
 from r2wrap.baselines.demo import SACDemo  # noqa: E402
 from r2wrap.baselines.fd import SACfD  # noqa: E402
+from r2wrap.baselines.ibrl import IBRL  # noqa: E402
 from r2wrap.baselines.rlpd import RLPD, LayerNormSACPolicy  # noqa: E402
 from r2wrap.baselines.sail import SACSAIL  # noqa: E402
 from r2wrap.baselines.stir2 import STIR2  # noqa: E402
@@ -115,16 +116,21 @@ def _own_demo_batch(cls: Any) -> Callable[..., Built]:
     return build
 
 
-def _r2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
-    rb = _r2_buffer_kwargs(own, kw)
-    kw = {**kw, "replay_buffer_class": R2ReplayBuffer, "replay_buffer_kwargs": rb}
-    fraction = common["recipe"]["demo_fraction"]
-    if demos is not None and fraction > 0:
-        return _make(SAC, env, own, _mixed(kw, R2ReplayBuffer, demos, fraction, relabel=True), common), []
-    model = _make(SAC, env, own, kw, common)  # demo_fraction=0: the demos in the main buffer, as before
-    if demos is not None:
-        add_demonstrations(model.replay_buffer, demos, horizon=rb["horizon"], mode=rb["mode"], relabel=True)
-    return model, []
+def _r2_buffer(cls: Any) -> Callable[..., Built]:
+    """SAC-R² (``cls`` SAC) and IBRL: the R² buffer, demos R²-labelled, mixed if demo_fraction > 0."""
+
+    def build(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
+        rb = _r2_buffer_kwargs(own, kw)
+        kw = {**kw, "replay_buffer_class": R2ReplayBuffer, "replay_buffer_kwargs": rb}
+        fraction = common["recipe"]["demo_fraction"]
+        if demos is not None and fraction > 0:
+            return _make(cls, env, own, _mixed(kw, R2ReplayBuffer, demos, fraction, relabel=True), common), []
+        model = _make(cls, env, own, kw, common)  # demo_fraction=0: the demos in the main buffer, as before
+        if demos is not None:
+            add_demonstrations(model.replay_buffer, demos, horizon=rb["horizon"], mode=rb["mode"], relabel=True)
+        return model, []
+
+    return build
 
 
 def _stir2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
@@ -142,8 +148,9 @@ BUILDERS: dict[str, Callable[..., Built]] = {
     "fd": _demo_in_buffer(SACfD),
     "bc": _own_demo_batch(SACBC),
     "sail": _demo_in_buffer(SACSAIL),
-    "r2": _r2,
+    "r2": _r2_buffer(SAC),
     "stir2": _stir2,
     "bconly": _own_demo_batch(BCOnly),
     "rlpd": _demo_in_buffer(RLPD),
+    "ibrl": _r2_buffer(IBRL),
 }

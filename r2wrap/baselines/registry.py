@@ -17,7 +17,7 @@ from r2wrap.transitions import Transitions
 
 __all__ = ["METHODS", "build", "defaults", "method_keys"]
 
-METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly", "rlpd")
+METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly", "rlpd", "ibrl")
 
 # The authors' settings (METHOD-NOTES.md, "Training set-up the authors used"), except the learning
 # rate: the authors' 5e-3 was not tried here, 1e-3 helped SAC-R² a little over 3e-4 on this machine.
@@ -43,8 +43,10 @@ _RECIPE: dict[str, Any] = {"demo_fraction": 0.0, "critic_layer_norm": False, "n_
 # ``demo_batch_size`` demo rows); a number splits one batch of ``batch_size`` rows instead.
 # rlpd: RLPD's recipe scaled to 2 CPU cores: its 10 critics (batched, about 1.4x the cost of two)
 # with the min over 2 random target critics, UTD 20 -> 2 (r2wrap.baselines.rlpd.RLPD).
+# ibrl: SAC-R² + the demo mix as r2, with IBRL's action selection (r2wrap.baselines.ibrl.IBRL).
 _RECIPE_BY_METHOD: dict[str, dict[str, Any]] = {
     "r2": {"demo_fraction": 0.5},
+    "ibrl": {"demo_fraction": 0.5},
     "bc": {"demo_fraction": None},
     "stir2": {"demo_fraction": None},
     "bconly": {"demo_fraction": None},
@@ -74,9 +76,12 @@ _METHOD_KEYS: dict[str, dict[str, Any]] = {
     "stir2": {**_R2, **_NSTEP, **_BC, **_SAIL},
     "bconly": {"bc_updates": None, "demo_batch_size": 64},
     "rlpd": {"target_critics": 2},
+    # IBRL: R²'s options (its buffer is r2's), and the frozen BC policy's pretraining: bc_updates
+    # updates of demo_batch_size demo rows (2000: what gave BC-only .85-1.0 on reach and button-press).
+    "ibrl": {**_R2, "bc_updates": 2000, "demo_batch_size": 64},
 }
 # Which methods refuse to run without demonstrations (the others run with demos=None).
-NEEDS_DEMOS: frozenset[str] = frozenset({"demo", "bc", "stir2", "bconly", "rlpd"})
+NEEDS_DEMOS: frozenset[str] = frozenset({"demo", "bc", "stir2", "bconly", "rlpd", "ibrl"})
 
 # SB3 SAC keyword arguments that `hyper` may also carry (besides the ones in _SAC).
 _SAC_EXTRA = frozenset(
@@ -126,7 +131,8 @@ def defaults(method: str) -> dict[str, Any]:
         method's own weights: ``lambda_n``/``n_steps`` (n-step TD),
         ``lambda_bc``/``q_filter``/``demo_batch_size`` (BC term), ``sail_alpha``/``sail_clip`` (SAIL),
         ``horizon``/``bonus``/``success_reward``/``mode``/``adaptive``/``decay`` (R²),
-        ``bc_updates`` (BC-only; None: as many updates as ``total_timesteps``),
+        ``bc_updates`` (BC-only; None: as many updates as ``total_timesteps``; IBRL: the BC policy's
+        pretraining updates, default 2000, of ``demo_batch_size`` rows, default 64),
         ``target_critics`` (RLPD: the TD target's min over that many random critics).
 
     Example:

@@ -1,0 +1,185 @@
+"""IBRL: action selection by the critics, the TD target by hand, the frozen BC actor, save/load, a tiny run.
+
+The stubs have known outputs: Q1(s, a) = s₀·a, Q2(s, a) = s₀·a + 1 (min = s₀·a), the RL actor's
+deterministic action s₁ (sampled: 0.5 with log π = −1) and the BC actor's action −0.5.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from torch import nn
+
+import r2wrap
+from r2wrap.baselines import IBRL, build, defaults
+from r2wrap.baselines._sac import Batch
+from r2wrap.baselines._toy import toy_demos
+from r2wrap.baselines.ibrl import IBRLLayerNormPolicy, IBRLPolicy
+from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
+from r2wrap.sb3.demo_mix import R2DemoMixReplayBuffer
+from r2wrap.testing.envs import TaggedEnv
+
+ALPHA = 0.2
+T = th.tensor
+TINY = {"net_arch": [8], "batch_size": 16, "learning_starts": 30, "buffer_size": 500, "bc_updates": 50}
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    before = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(before)
+
+
+class _Stub(nn.Module):
+    def set_training_mode(self, mode: bool) -> None:
+        self.train(mode)
+
+
+class StubCritic(_Stub):
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        return obs[:, :1] * actions, obs[:, :1] * actions + 1
+
+
+class StubActor(_Stub):
+    def action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        return th.full((len(obs), 1), 0.5), th.full((len(obs),), -1.0)
+
+    def forward(self, obs: th.Tensor, deterministic: bool = False) -> th.Tensor:
+        return obs[:, 1:2] if deterministic else th.full((len(obs), 1), 0.5)
+
+
+class StubBC(nn.Module):
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("trained", th.ones((), dtype=th.bool))
+
+    def forward(self, obs: th.Tensor) -> th.Tensor:
+        return th.full((len(obs), 1), -0.5)
+
+
+def _env():
+    return r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=[3, None, 5], max_episode_steps=8), gamma=0.95)
+
+
+def _model(**hyper):
+    model, _ = build("ibrl", _env(), demos=toy_demos(4, 5), seed=0, hyper={**TINY, **hyper})
+    return model
+
+
+def _stub(model):
+    model.policy.actor, model.policy.critic, model.policy.bc_actor = StubActor(), StubCritic(), StubBC()
+    model.actor, model.critic, model.critic_target = model.policy.actor, model.policy.critic, StubCritic()
+    return model
+
+
+def test_acting_takes_the_proposal_the_critics_rate_higher() -> None:
+    model = _stub(_model(ent_coef=ALPHA))
+    # deterministic: a_RL = s₁, a_BC = −.5, min Q = s₀·a
+    obs = np.array([[1.0, 0.3, 0], [-1.0, 0.3, 0], [2.0, -0.9, 0], [0.0, 0.7, 0]], np.float32)
+    # row 0: .3 > −.5 (RL); row 1: −.3 < .5 (BC); row 2: −1.8 < −1 (BC); row 3: 0 = 0, a tie (RL)
+    actions, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(actions[:, 0], [0.3, -0.5, -0.5, 0.7], rtol=1e-6)
+    assert model.policy.reset_bc_counts() == (0, 0)  # evaluation is not counted
+    # collection: a_RL = .5 (sampled); BC wins where s₀ < 0
+    actions, _ = model.predict(obs, deterministic=False)
+    np.testing.assert_allclose(actions[:, 0], [0.5, -0.5, 0.5, 0.5], rtol=1e-6)
+    assert model.policy.reset_bc_counts() == (1, 4)
+    model.policy.bc_actor.trained.fill_(False)  # an untrained BC actor is never asked
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0][:, 0], obs[:, 1], rtol=1e-6)
+
+
+def test_td_target_by_hand() -> None:
+    model = _stub(_model(ent_coef=ALPHA, gamma=0.5))
+    next_obs = T([[2.0, 0, 0], [-2.0, 0, 0], [-2.0, 0, 0], [1.0, 0, 0]])
+    rewards, dones = T([[1.0], [1.0], [0.0], [3.0]]), T([[0.0], [0.0], [1.0], [0.0]])
+    batch = Batch(next_obs, th.zeros(4, 1), next_obs, dones, rewards)
+    # RL branch: min Q̄(s', .5) − α·(−1) = .5·s₀ + .2; BC branch: min Q̄(s', −.5) = −.5·s₀ (no entropy term)
+    # row 0: max(1.2, −1) = 1.2 → 1 + .5·1.2; row 1: max(−.8, 1) = 1 → 1 + .5; row 2: done → 0;
+    # row 3: max(.7, −.5) → 3 + .5·.7
+    want = [1.6, 1.5, 0.0, 3.35]
+    got = model._critic_target(batch, T(ALPHA)).flatten().numpy()
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+    assert model._logs["bc_chosen_target"][-1] == pytest.approx(0.5)  # rows 1 and 2
+
+
+def test_bc_actor_is_pretrained_once_then_frozen() -> None:
+    model = _model()
+    bc = model.policy.bc_actor
+    before = {k: v.clone() for k, v in bc.state_dict().items()}
+    assert not bool(bc.trained)
+    model.learn(1)  # pretrains (50 updates) before any env step
+    trained = {k: v.clone() for k, v in bc.state_dict().items()}
+    assert bool(bc.trained) and any(not th.equal(before[k], trained[k]) for k in before if k != "trained")
+    assert not any(p.requires_grad for p in bc.parameters())
+    # the BC actor fits the demo actions better than at initialisation
+    store = model.replay_buffer.demo_buffer
+    obs, acts = th.as_tensor(store.observations[:, 0]), th.as_tensor(store.actions[:, 0])
+    assert ((bc(obs) - acts) ** 2).mean() < ((model.policy.actor(obs, deterministic=True) - acts) ** 2).mean()
+    actor_before = [p.clone() for p in model.actor.parameters()]
+    model.learn(80, reset_num_timesteps=False)  # 50 updates of SAC: the actor moves, the BC actor does not
+    assert model._n_updates > 0
+    assert any(not th.equal(a, b) for a, b in zip(actor_before, model.actor.parameters(), strict=True))
+    for k, v in bc.state_dict().items():
+        assert th.equal(v, trained[k]), k
+
+
+def test_save_load_keeps_the_bc_actor_and_the_actions(tmp_path) -> None:
+    model = _model()
+    model.learn(60)
+    model.save(tmp_path / "m")
+    loaded = IBRL.load(tmp_path / "m", env=_env())
+    assert isinstance(loaded.policy, IBRLPolicy) and bool(loaded.policy.bc_actor.trained)
+    for k, v in model.policy.bc_actor.state_dict().items():
+        assert th.equal(v, loaded.policy.bc_actor.state_dict()[k]), k
+    obs = np.array([[0.0, 0.0, 0.0], [0.0, 3.0, 2.0], [1.0, 1.0, 4.0]], np.float32)
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+
+    def no_retrain() -> float:
+        raise AssertionError("a loaded model trained its BC actor again")
+
+    loaded.pretrain_bc = no_retrain  # type: ignore[method-assign]
+    loaded.learn(20, reset_num_timesteps=False)
+
+
+def test_ibrl_takes_r2s_buffer_and_the_recipe() -> None:
+    model = _model(n_critics=3, critic_layer_norm=True, gradient_steps=2, learning_rate=5e-3)
+    assert isinstance(model.replay_buffer, R2DemoMixReplayBuffer) and model.replay_buffer.demo_fraction == 0.5
+    assert isinstance(model.policy, IBRLLayerNormPolicy) and model.critic.n_critics == 3
+    assert model.gradient_steps == 2 and model.learning_rate == 5e-3
+    assert (model.replay_buffer.demo_buffer.rewards[:20, 0] > 0).sum() == 20  # R² labels: 4 bonus steps + success
+    flat = _model(demo_fraction=0.0)
+    assert type(flat.replay_buffer).__name__ == "R2ReplayBuffer" and flat.replay_buffer.size() == 20
+    flat.learn(40)  # pretrains on the main buffer, which holds only the demos before the first step
+    assert bool(flat.policy.bc_actor.trained)
+    d = defaults("ibrl")
+    assert (d["bc_updates"], d["demo_batch_size"], d["demo_fraction"], d["horizon"]) == (2000, 64, 0.5, 5)
+
+
+def test_bad_input_and_no_demos_are_refused() -> None:
+    with pytest.raises(InvalidParameterError, match="needs demonstrations"):
+        build("ibrl", _env(), demos=None, seed=0, hyper={})
+    with pytest.raises(InvalidParameterError, match="`bc_updates` should be an integer >= 1. Received None"):
+        build("ibrl", _env(), demos=toy_demos(), seed=0, hyper={"bc_updates": None})
+    with pytest.raises(InvalidParameterError, match="`demo_fraction` should be a number in"):
+        build("ibrl", _env(), demos=toy_demos(), seed=0, hyper={"demo_fraction": None})
+    with pytest.raises(InvalidParameterError, match="`policy` should be"):
+        IBRL("CnnPolicy", TaggedEnv())
+    bare = IBRL("MlpPolicy", TaggedEnv(), policy_kwargs={"net_arch": [8]}, seed=0)
+    with pytest.raises(NoDemonstrationsError, match="pretrains its BC policy"):
+        bare.learn(5)
+
+
+def test_tiny_end_to_end_run_logs_the_bc_share(tmp_path) -> None:
+    from stable_baselines3.common.logger import configure
+
+    model = _model()
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(150)
+    model.logger.dump(model.num_timesteps)
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
+    for key in ("train/bc_chosen", "train/bc_chosen_target", "train/bc_pretrain_loss", "train/critic_loss"):
+        assert key in header, key
+    assert model.replay_buffer.size() == 150 and model._n_updates == 120
