@@ -47,7 +47,7 @@ PYBULLET_BUDGETS = {
     "pybullet-slide-block-v0": 15_000,
 }
 BUDGETS.update(PYBULLET_BUDGETS)
-METHODS = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd")
+METHODS = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd", "ibrl")
 KEPT = ("curve.csv", "summary.json", "config.yaml")
 
 

@@ -92,7 +92,7 @@ PAPER = {
         "r2": (0.90, 25e3),
     },
 }
-ORDER = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd")
+ORDER = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd", "ibrl")
 
 
 def read_curve(path: Path) -> tuple[list[int], list[float]]:
