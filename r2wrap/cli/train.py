@@ -22,7 +22,7 @@ Options are merged in this order (later wins): the defaults, --config YAML, the 
 --set KEY=VALUE takes a run option (eval_every, ...) or a learner setting (learning_rate,
 batch_size, gamma, net_arch, horizon, bonus, lambda_bc, ...; `hyper.KEY` to be explicit).
 Every method takes the recipe settings: demo_fraction (share of each batch drawn from the demos;
-r2 and rlpd 0.5, others 0), critic_layer_norm, n_critics, gradient_steps, learning_rate, e.g.
+r2, rlpd and ibrl 0.5, others 0), critic_layer_norm, n_critics, gradient_steps, learning_rate, e.g.
   r2wrap train metaworld/reach-v3 --method r2 --demos r2wrap/metaworld-reach-v3/expert-v0 \\
       --set demo_fraction=0.5 --set critic_layer_norm=true --set gradient_steps=2 --set learning_rate=5e-3
 """
@@ -34,7 +34,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "train", help=HELP, description=HELP, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("task", nargs="?", help="a task (metaworld/reach-v3), a Gymnasium id or a module:Class entry point")
-    p.add_argument("--method", help="sac, demo, fd, bc, sail, r2, stir2, bconly, rlpd (default r2)")
+    p.add_argument("--method", help="sac, demo, fd, bc, sail, r2, stir2, bconly, rlpd, ibrl (default r2)")
     p.add_argument("--demos", help="dataset id, e.g. r2wrap/metaworld-reach-v3/expert-v0 (see `r2wrap datasets list`)")
     p.add_argument("--steps", type=int, help="environment steps (default 20000)")
     p.add_argument("--seed", type=int, help="seed (default 0)")
