@@ -183,3 +183,88 @@ def test_tiny_end_to_end_run_logs_the_bc_share(tmp_path) -> None:
     for key in ("train/bc_chosen", "train/bc_chosen_target", "train/bc_pretrain_loss", "train/critic_loss"):
         assert key in header, key
     assert model.replay_buffer.size() == 150 and model._n_updates == 120
+
+
+# -- the options lambda_bc (a BC term on the RL actor) and select_margin (acting) ----------------------------
+def test_select_margin_hands_near_ties_to_the_bc_proposal() -> None:
+    model = _stub(_model(ent_coef=ALPHA, select_margin=1.0))
+    assert model.policy.select_margin == 1.0
+    # deterministic: a_RL = s₁, a_BC = −.5, min Q = s₀·a. Row 0: RL better by .3+.5 = .8 < 1 → BC (the plain
+    # rule takes RL); row 1: BC better already; row 2: RL better by 2·(.9+.5) = 2.8 ≥ 1 → RL; row 3: a tie → BC
+    obs = np.array([[1.0, 0.3, 0], [-1.0, 0.3, 0], [2.0, 0.9, 0], [0.0, 0.7, 0]], np.float32)
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0][:, 0], [-0.5, -0.5, 0.9, -0.5], rtol=1e-6)
+    model.policy.select_margin = 0.0
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0][:, 0], [0.3, -0.5, 0.9, 0.7], rtol=1e-6)
+
+
+def test_select_margin_leaves_the_td_target_alone_and_survives_save_load(tmp_path) -> None:
+    model = _stub(_model(ent_coef=ALPHA, gamma=0.5, select_margin=5.0))
+    next_obs = T([[2.0, 0, 0], [-2.0, 0, 0], [-2.0, 0, 0], [1.0, 0, 0]])
+    batch = Batch(next_obs, th.zeros(4, 1), next_obs, T([[0.0], [0.0], [1.0], [0.0]]), T([[1.0], [1.0], [0.0], [3.0]]))
+    np.testing.assert_allclose(
+        model._critic_target(batch, T(ALPHA)).flatten().numpy(), [1.6, 1.5, 0.0, 3.35], rtol=1e-6
+    )
+    real = _model(select_margin=0.25, lambda_bc=0.5)
+    real.learn(40)
+    real.save(tmp_path / "m")
+    loaded = IBRL.load(tmp_path / "m", env=_env())
+    assert (loaded.select_margin, loaded.policy.select_margin, loaded.lambda_bc) == (0.25, 0.25, 0.5)
+
+
+def test_lambda_bc_term_by_hand() -> None:
+    model = _stub(_model(lambda_bc=2.0))
+    obs = T([[0.0, 0.3, 0], [0.0, -0.2, 0], [0.0, 0.9, 0], [0.0, 0.1, 0]])
+    actions = T([[1.0], [0.0], [0.4], [-1.0]])
+    is_demo = T([[False], [True], [False], [True]])
+    batch = Batch(obs, actions, obs, th.zeros(4, 1), th.zeros(4, 1), is_demo=is_demo)
+    # the stub actor's mean is s₁: demo rows 1 and 3 give (−.2 − 0)² + (.1 + 1)² = .04 + 1.21; λ = 2
+    extra = model._extra_actor_losses(batch)
+    assert extra["bc_term"].item() == pytest.approx(2 * 1.25)
+    assert model._logs["bc_loss"][-1] == pytest.approx(1.25)
+    assert _stub(_model())._extra_actor_losses(batch) == {}  # lambda_bc=0: no term
+
+
+def test_lambda_bc_marks_the_demo_mix_rows_and_adds_its_term_to_the_actor_loss() -> None:
+    # batch_size 16, demo_fraction .5: rows 8..15 from the demo store. Demo seed 1: toy_demos(seed=0) draws
+    # the very actions of the env's seed-0 random warm-up (the same PCG64 stream).
+    demos = toy_demos(4, 5, seed=1)
+    model, _ = build("ibrl", _env(), demos=demos, seed=0, hyper={**TINY, "lambda_bc": 0.5})
+    model.learn(40)
+    batch = model._sample(16)
+    assert batch.is_demo is not None and batch.is_demo.reshape(-1).tolist() == [False] * 8 + [True] * 8
+    demo_actions = {round(float(a), 5) for a in demos.actions[:, 0]}
+    rows = [round(float(a), 5) in demo_actions for a in batch.actions[:, 0]]
+    assert rows == [False] * 8 + [True] * 8
+    keys = ("actor_sac_loss", "bc_term", "actor_loss")
+    for lam in (0.0, 0.5):
+        model.lambda_bc = lam
+        model._logs.clear()
+        a_pi, log_prob = model.actor.action_log_prob(batch.observations)
+        before = [p.clone() for p in model.actor.parameters()]
+        model._actor_step(batch, a_pi, log_prob.reshape(-1, 1), T(ALPHA))
+        for p, b in zip(model.actor.parameters(), before, strict=True):  # undo the step: the same actor twice
+            p.data.copy_(b)
+        sac, term, total = (model._logs[k][-1] if model._logs[k] else None for k in keys)
+        if lam == 0:  # today's loss: SAC's alone, no term
+            assert term is None and total == sac
+        else:
+            with th.no_grad():
+                mu = model.actor(batch.observations[8:], deterministic=True)
+            want = 0.5 * float(((mu - batch.actions[8:]) ** 2).sum())
+            assert term == pytest.approx(want, rel=1e-5) and total == pytest.approx(sac + want, rel=1e-5)
+
+
+def test_lambda_bc_needs_the_demo_mix() -> None:
+    with pytest.raises(InvalidParameterError, match="`demo_fraction` should be > 0"):
+        build("ibrl", _env(), demos=toy_demos(), seed=0, hyper={**TINY, "lambda_bc": 1.0, "demo_fraction": 0.0})
+    for key in ("lambda_bc", "select_margin"):
+        with pytest.raises(InvalidParameterError, match=f"`{key}` should be a finite number >= 0. Received -1"):
+            build("ibrl", _env(), demos=toy_demos(), seed=0, hyper={key: -1.0})
+        with pytest.raises(InvalidParameterError, match=f"`{key}` should be a finite number >= 0"):
+            IBRL("MlpPolicy", TaggedEnv(), **{key: float("nan")})
+    d = defaults("ibrl")
+    assert (d["lambda_bc"], d["select_margin"]) == (0.0, 0.0)
+    flat = IBRL("MlpPolicy", TaggedEnv(), lambda_bc=1.0, policy_kwargs={"net_arch": [8]}, learning_starts=0)
+    flat.add_demonstrations(toy_demos(2, 3))
+    with pytest.raises(InvalidParameterError, match="draws none"):
+        flat._sample(8)

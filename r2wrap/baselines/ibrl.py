@@ -22,8 +22,10 @@ from torch import nn
 from torch.nn import functional as F
 
 from r2wrap.baselines._sac import Batch, HookedSAC
+from r2wrap.baselines.bc import bc_loss
 from r2wrap.baselines.rlpd import LayerNormSACPolicy
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
+from r2wrap.sb3.demo_mix import DemoMixMixin, demo_rows
 
 __all__ = ["IBRL", "BCActor", "IBRLLayerNormPolicy", "IBRLPolicy", "ibrl_td_target", "select_actions"]
 
@@ -58,15 +60,24 @@ def ibrl_td_target(
     return rewards + (1 - dones) * discounts * value
 
 
-def select_actions(q_rl: th.Tensor, q_bc: th.Tensor, a_rl: th.Tensor, a_bc: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-    """Per row, the proposal with the higher value (the RL one on a tie) and the (B,) mask of BC picks.
+def select_actions(
+    q_rl: th.Tensor, q_bc: th.Tensor, a_rl: th.Tensor, a_bc: th.Tensor, margin: float = 0.0
+) -> tuple[th.Tensor, th.Tensor]:
+    """Per row, the RL proposal where ``Q(a_RL) ≥ Q(a_BC) + margin``, else the BC one; and the (B,) mask of BC picks.
+
+    Note:
+        ``margin`` 0 is the plain rule: the higher value, the RL proposal on an exact tie. A
+        ``margin`` > 0 hands the BC proposal the rows where the RL one is better by less than it.
 
     Example:
-        >>> a, m = select_actions(th.tensor([[1.0], [2.0]]), th.tensor([[3.0], [2.0]]), th.zeros(2, 1), th.ones(2, 1))
+        >>> q_rl, q_bc, a_rl, a_bc = th.tensor([[1.0], [2.0]]), th.tensor([[3.0], [1.5]]), th.zeros(2, 1), th.ones(2, 1)
+        >>> a, m = select_actions(q_rl, q_bc, a_rl, a_bc)
         >>> a.flatten().tolist(), m.tolist()
         ([1.0, 0.0], [True, False])
+        >>> select_actions(q_rl, q_bc, a_rl, a_bc, margin=1.0)[1].tolist()  # row 1: RL better by .5 < 1
+        [True, True]
     """
-    use_bc = (q_bc > q_rl).reshape(-1)
+    use_bc = (q_bc + margin > q_rl).reshape(-1)
     return th.where(use_bc.reshape(-1, 1), a_bc, a_rl), use_bc
 
 
@@ -112,6 +123,7 @@ class _IBRLPolicyMixin:
     normalize_images: bool
     device: th.device
     make_features_extractor: Any
+    select_margin: float = 0.0  # IBRL sets its own (see IBRL's ``select_margin``)
 
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)  # type: ignore[misc]
@@ -139,7 +151,7 @@ class _IBRLPolicyMixin:
         a_bc = self.bc_actor(observation)
         q_rl = th.min(th.cat(self.critic(observation, a_rl), dim=1), dim=1, keepdim=True)[0]
         q_bc = th.min(th.cat(self.critic(observation, a_bc), dim=1), dim=1, keepdim=True)[0]
-        actions, use_bc = select_actions(q_rl, q_bc, a_rl, a_bc)
+        actions, use_bc = select_actions(q_rl, q_bc, a_rl, a_bc, self.select_margin)
         if not deterministic:  # data collection (evaluation is deterministic)
             n_bc, n = self._bc_counts
             self._bc_counts = (n_bc + int(use_bc.sum()), n + len(use_bc))
@@ -177,6 +189,12 @@ def _check_int(name: str, value: object) -> int:
     return int(value)
 
 
+def _check_weight(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number) or not np.isfinite(value) or value < 0:
+        raise InvalidParameterError(f"`{name}` should be a finite number >= 0. Received {value!r}")
+    return float(value)
+
+
 class IBRL(HookedSAC):
     """IBRL on SAC-R²: a frozen BC policy proposes actions beside the SAC actor; the critics pick.
 
@@ -191,14 +209,21 @@ class IBRL(HookedSAC):
         - **Acting** (``predict`` and data collection, which SB3 routes through ``policy._predict``):
           ``a_RL`` (sampled while collecting, the mean when deterministic) and ``a_BC``; the one with
           the higher **min over the critics** (the same pessimistic Q̄ as the target) is taken, the RL
-          one on a tie. SB3's ``learning_starts`` random warm-up is kept, as for the other methods.
-          Logs ``train/bc_chosen``: the share of BC proposals taken while collecting since the
-          previous update.
+          one on a tie; with ``select_margin`` m > 0 the RL one only where ``Q̄(a_RL) ≥ Q̄(a_BC) + m``
+          (acting only: the TD target keeps the plain max). SB3's ``learning_starts`` random
+          warm-up is kept, as for the other methods. Logs ``train/bc_chosen``: the share of BC
+          proposals taken while collecting since the previous update.
         - **TD target**: :func:`ibrl_td_target` with Q̄ the min over the target critics; no entropy
           term on the BC branch (see there). Logs ``train/bc_chosen_target``, the share of rows
           whose bootstrap took the BC branch.
-        - **Actor loss**: SAC's, no BC term. **Buffer**: SAC-R²'s (``R2DemoMixReplayBuffer``, demos
-          R²-labelled and half of every batch with ``demo_fraction=0.5``), as ``build("ibrl", ...)`` makes it.
+        - **Actor loss**: SAC's, plus, with ``lambda_bc`` λ > 0, SAC-BC's term
+          ``λ · Σ_{demo rows} ‖π(s_i) − a_i‖²`` (:func:`r2wrap.baselines.bc.bc_loss`: summed over the
+          demo rows of the batch, π the actor's deterministic mean action), which keeps the RL actor
+          near the demos where the critic alone lets it drift away from them. The demo rows are the
+          batch's demo-mix share (the last ``round(batch_size·demo_fraction)`` rows), so λ > 0 needs
+          ``demo_fraction`` > 0. Logs ``train/bc_loss`` (unweighted) and ``train/bc_term``.
+        - **Buffer**: SAC-R²'s (``R2DemoMixReplayBuffer``, demos R²-labelled and half of every batch
+          with ``demo_fraction=0.5``), as ``build("ibrl", ...)`` makes it.
 
         Departures from IBRL's paper: SAC instead of TD3 (so the RL branch is a soft value), greedy
         selection (no Boltzmann "soft IBRL"), no actor dropout or ensemble of 5 critics (the shared
@@ -219,20 +244,39 @@ class IBRL(HookedSAC):
         policy, env: as SB3's SAC (``"MlpPolicy"`` or ``LayerNormSACPolicy``: their IBRL forms are used).
         bc_updates: BC pretraining updates (≥ 1).
         demo_batch_size: demo rows per BC pretraining update (≥ 1).
+        lambda_bc: weight λ ≥ 0 of the BC term in the RL actor's loss (0: none, IBRL's).
+        select_margin: m ≥ 0 by which the RL proposal must beat the BC one when acting (0: IBRL's rule).
         **kwargs: SB3 SAC's.
 
     Raises:
-        InvalidParameterError: a bad ``bc_updates``, ``demo_batch_size`` or ``policy``.
+        InvalidParameterError: a bad ``bc_updates``, ``demo_batch_size``, ``lambda_bc``, ``select_margin``
+            or ``policy``; (from ``learn``) ``lambda_bc`` > 0 with a buffer that has no demo share.
         NoDemonstrationsError: (from ``learn``) no demonstrations to pretrain the BC policy on.
     """
 
     demo_relabel: ClassVar[bool] = True
     policy: IBRLPolicy
 
-    def __init__(self, policy: Any, env: Any, bc_updates: int = 2000, demo_batch_size: int = 64, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        policy: Any,
+        env: Any,
+        bc_updates: int = 2000,
+        demo_batch_size: int = 64,
+        lambda_bc: float = 0.0,
+        select_margin: float = 0.0,
+        **kwargs: Any,
+    ) -> None:
         self.bc_updates = _check_int("bc_updates", bc_updates)
         self.demo_batch_size = _check_int("demo_batch_size", demo_batch_size)
+        self.lambda_bc = _check_weight("lambda_bc", lambda_bc)
+        self.select_margin = _check_weight("select_margin", select_margin)
         super().__init__(_ibrl_policy(policy), env, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        # Also after load(): SB3 puts the saved attributes in place before it calls _setup_model.
+        self.policy.select_margin = self.select_margin
 
     # -- the BC policy -----------------------------------------------------------------------------
     @property
@@ -292,6 +336,32 @@ class IBRL(HookedSAC):
             q_bc = th.min(th.cat(self.critic_target(next_obs, a_bc), dim=1), dim=1, keepdim=True)[0]
         self._log("bc_chosen_target", (q_bc > q_rl - ent_coef * log_prob).float().mean().item())
         return ibrl_td_target(batch.rewards, batch.dones, discounts, q_rl, log_prob, q_bc, ent_coef)
+
+    # -- the BC term on the RL actor ----------------------------------------------------------------
+    def _sample(self, batch_size: int) -> Batch:
+        batch = super()._sample(batch_size)
+        if self.lambda_bc == 0:
+            return batch
+        fraction = getattr(self.replay_buffer, "demo_fraction", 0.0)
+        n_demo = demo_rows(batch_size, fraction) if isinstance(self.replay_buffer, DemoMixMixin) else 0
+        if n_demo == 0:
+            raise InvalidParameterError(
+                f"`lambda_bc`={self.lambda_bc!r} puts a BC term on the demo rows of each batch, but "
+                f"{type(self.replay_buffer).__name__} (demo_fraction={fraction!r}) draws none: "
+                "set demo_fraction > 0 (the demo mix) or lambda_bc=0"
+            )
+        # DemoMixMixin.sample puts the online rows first, then the n_demo demo rows.
+        is_demo = th.arange(batch_size, device=batch.rewards.device).reshape(-1, 1) >= batch_size - n_demo
+        return batch._replace(is_demo=is_demo)
+
+    def _extra_actor_losses(self, batch: Batch) -> dict[str, th.Tensor]:
+        out = super()._extra_actor_losses(batch)
+        if self.lambda_bc == 0 or batch.is_demo is None:
+            return out
+        rows = batch.is_demo.reshape(-1)
+        loss = bc_loss(self.actor(batch.observations[rows], deterministic=True), batch.actions[rows])
+        self._log("bc_loss", loss.item())
+        return {**out, "bc_term": self.lambda_bc * loss}
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         """HookedSAC's update; also logs ``train/bc_chosen`` for the actions collected since the last call."""

@@ -78,7 +78,10 @@ _METHOD_KEYS: dict[str, dict[str, Any]] = {
     "rlpd": {"target_critics": 2},
     # IBRL: R²'s options (its buffer is r2's), and the frozen BC policy's pretraining: bc_updates
     # updates of demo_batch_size demo rows (2000: what gave BC-only .85-1.0 on reach and button-press).
-    "ibrl": {**_R2, "bc_updates": 2000, "demo_batch_size": 64},
+    # lambda_bc: a BC term on the RL actor (demo-mix rows); select_margin: how much the RL proposal must
+    # beat the BC one when acting. Both 0: IBRL as published (on reach-v3 the critic soon prefers the
+    # RL actor almost everywhere and success falls, which these two are there to study).
+    "ibrl": {**_R2, "bc_updates": 2000, "demo_batch_size": 64, "lambda_bc": 0.0, "select_margin": 0.0},
 }
 # Which methods refuse to run without demonstrations (the others run with demos=None).
 NEEDS_DEMOS: frozenset[str] = frozenset({"demo", "bc", "stir2", "bconly", "rlpd", "ibrl"})
@@ -100,7 +103,7 @@ _SAC_EXTRA = frozenset(
         "replay_buffer_kwargs",
     }
 )
-_WEIGHTS = ("lambda_n", "lambda_bc", "sail_alpha", "sail_clip")
+_WEIGHTS = ("lambda_n", "lambda_bc", "sail_alpha", "sail_clip", "select_margin")
 
 
 def _check_method(method: object) -> str:
@@ -132,7 +135,9 @@ def defaults(method: str) -> dict[str, Any]:
         ``lambda_bc``/``q_filter``/``demo_batch_size`` (BC term), ``sail_alpha``/``sail_clip`` (SAIL),
         ``horizon``/``bonus``/``success_reward``/``mode``/``adaptive``/``decay`` (R²),
         ``bc_updates`` (BC-only; None: as many updates as ``total_timesteps``; IBRL: the BC policy's
-        pretraining updates, default 2000, of ``demo_batch_size`` rows, default 64),
+        pretraining updates, default 2000, of ``demo_batch_size`` rows, default 64; ``lambda_bc``, default
+        0, a BC term on its RL actor over the demo-mix rows; ``select_margin``, default 0, how much the
+        RL proposal's value must exceed the BC one's for the RL action to be taken),
         ``target_critics`` (RLPD: the TD target's min over that many random critics).
 
     Example:
@@ -198,6 +203,11 @@ def _validate_recipe(method: str, h: dict[str, Any]) -> None:
         raise InvalidParameterError(
             f"method 'sac' learns without demonstrations: `demo_fraction` should be 0. Received {f!r} "
             "(method 'demo' with demo_fraction > 0 is SAC with the demo mix)"
+        )
+    elif method == "ibrl" and f == 0 and h["lambda_bc"] > 0:
+        raise InvalidParameterError(
+            f"method 'ibrl' puts its BC term (`lambda_bc`={h['lambda_bc']!r}) on the batch's demo-mix rows: "
+            "`demo_fraction` should be > 0. Received 0"
         )
     if not isinstance(h["critic_layer_norm"], bool):
         raise InvalidParameterError(f"`critic_layer_norm` should be true or false. Received {h['critic_layer_norm']!r}")
