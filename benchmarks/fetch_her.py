@@ -13,8 +13,10 @@ lr 1e-3, γ 0.95, τ 0.05, 1000 steps before learning, one gradient step per env
 ``--eval-every`` steps the deterministic policy plays ``--eval-episodes`` fresh episodes (env seed
 ``10_000 + seed``). A run writes ``curve.csv`` and ``summary.json`` to
 ``benchmarks/results/fetch_her/<method>-seed<seed>/`` when it ends; a finished run is never run
-again, an interrupted one starts over (a run is a few minutes). The dataset is built on first use
-under ``runs/fetch_her/datasets`` (the expert: 100/100 on seeds 0–99, about 20 s).
+again, an interrupted one starts over (a run is a few minutes). ``summary.json`` names the commit
+of the r2wrap that ran (``PYTHONPATH=<a git worktree> python benchmarks/fetch_her.py`` runs a fixed
+one). The dataset is built on first use under ``runs/fetch_her/datasets`` (the expert: 100/100 on
+seeds 0–99, about 20 s).
 
     python benchmarks/fetch_her.py --seeds 0,1,2                    # both methods, 20k steps
     python benchmarks/fetch_her.py --methods her-r2 --seeds 1 --steps 30000
@@ -51,6 +53,17 @@ def _demos() -> Any:
         DATASETS.mkdir(parents=True, exist_ok=True)
         build_dataset(TASK, episodes=100, seed=0, out=DATASETS, progress=False)
     return to_transitions(load(dataset_id(TASK)))
+
+
+def _source_commit() -> str:
+    """The commit of the r2wrap that ran (``PYTHONPATH=<a git worktree>`` runs a fixed one)."""
+    import subprocess
+
+    import r2wrap
+
+    where = Path(r2wrap.__file__).resolve().parents[1]
+    out = subprocess.run(["git", "-C", str(where), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    return out.stdout.strip() or "unknown"
 
 
 def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int) -> Path:
@@ -136,6 +149,7 @@ def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int)
         "wall_time_s": round(wall, 1),
         "env_steps_per_s": round(steps / wall, 1),
         "eval_episodes": eval_episodes,
+        "source": _source_commit(),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return out
