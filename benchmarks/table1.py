@@ -47,6 +47,14 @@ PYBULLET_BUDGETS = {
     "pybullet-slide-block-v0": 15_000,
 }
 BUDGETS.update(PYBULLET_BUDGETS)
+#: The Table 1 rows, run when ``--tasks`` is not given.
+TABLE1_TASKS = tuple(BUDGETS)
+#: Issue 12's few-demo tasks (IBRL's and MoDem's Meta-World set), run with ``--set demo_episodes=3
+#: --tag=-3demos`` (or 10). Their datasets are built, not shipped: ``bash benchmarks/hard_task_datasets.sh``.
+#: 25k steps, not the 100k of those papers: a 100k-step run takes about 20 minutes on one of the 2
+#: cores, and the 120 runs of the few-demo grid (4 tasks x 2 demo counts x 5 methods x 3 seeds) 40 hours.
+FEW_DEMO_BUDGETS = {"assembly-v3": 25_000, "box-close-v3": 25_000, "coffee-push-v3": 25_000, "stick-pull-v3": 25_000}
+BUDGETS.update(FEW_DEMO_BUDGETS)
 METHODS = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd", "ibrl")
 KEPT = ("curve.csv", "summary.json", "config.yaml")
 
@@ -131,7 +139,7 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default=",".join(BUDGETS), help="comma-separated (default: all eight rows)")
+    p.add_argument("--tasks", default=",".join(TABLE1_TASKS), help="comma-separated (default: the 8 Table 1 rows)")
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated, run in this order")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument(

@@ -92,6 +92,8 @@ PAPER = {
         "r2": (0.90, 25e3),
     },
 }
+#: Issue 12's few-demo tasks (``benchmarks/table1.py``'s FEW_DEMO_BUDGETS): no paper column.
+FEW_DEMO_TASKS = ("assembly-v3", "box-close-v3", "coffee-push-v3", "stick-pull-v3")
 ORDER = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd", "ibrl")
 
 
@@ -122,16 +124,16 @@ def _fmt_runs(curves: list[tuple[list[int], list[float]]]) -> str:
     return f"{np.mean(finals):.2f}{spread} / {np.mean(conv) / 1000:.1f}k (n={len(curves)})"
 
 
-def table() -> str:
+def table(tasks: tuple[str, ...] = TASKS) -> str:
     lines = [
         "| task | method | ours: final ± std / converge (seeds) | last-3 mean | paper | per-seed final |",
         "|---|---|---|---|---|---|",
     ]
-    for task in TASKS:
+    for task in tasks:
         found = runs(task)
         for method in sorted(found, key=_key):
             curves = found[method]
-            paper = PAPER[task].get(method.split("-")[0])
+            paper = PAPER.get(task, {}).get(method.split("-")[0])
             paper_txt = f"{paper[0]:.2f} / {paper[1] / 1000:.0f}k" if paper and "-" not in method else "–"
             last3 = np.mean([np.mean(r[-3:]) for _, r in curves])
             per_seed = ", ".join(f"{r[-1]:.2f}" for _, r in curves)
@@ -178,11 +180,14 @@ def main() -> int:
         "mean over the seeds present. Paper: Table 1 of Bujalance & Moutarde (2023). "
         "A `-fixedgoal` suffix: the fixed-goal form (`num_goals=1, goal_seed=0`). "
         "The `pybullet-*` rows are our PyBullet rebuilds of the paper's RLBench tasks at 15k steps; their "
-        "paper column is the RLBench row (70k–300k steps).\n\n" + table() + "\n"
+        "paper column is the RLBench row (70k–300k steps).\n\n" + table() + "\n\n"
+        "## Few-demo tasks (issue 12, section 3)\n\n"
+        "The first 3 or 10 episodes of each task's 100-episode expert dataset (`--set demo_episodes=N`, the "
+        "`-3demos` / `-10demos` suffix), 25k steps; the same evaluation.\n\n" + table(FEW_DEMO_TASKS) + "\n"
     )
     (RESULTS / "TABLE1.md").write_text(text)
     print(text)
-    for task in TASKS:
+    for task in TASKS + FEW_DEMO_TASKS:
         out = plot(task)
         if out:
             print(f"wrote {out}")
