@@ -20,7 +20,9 @@ ibrl      ``IBRL``     IBRL (Hu et al. 2023) on SAC-R² with r2's demo mix: a fr
 ========  ===========  ==========================================================================
 
 Every method also takes the shared recipe settings, each its own key of :func:`defaults`:
-``demo_fraction``, ``critic_layer_norm``, ``n_critics``, ``gradient_steps``, ``learning_rate``.
+``demo_fraction``, ``critic_layer_norm``, ``n_critics``, ``gradient_steps``, ``learning_rate``,
+``her``. Dict observations (the Fetch tasks) are taken by ``sac``, ``demo`` and ``r2``
+(``DICT_METHODS``), with ``demo_fraction=0`` and, optionally, ``her=True`` (SB3's HerReplayBuffer).
 
 ``METHODS``, :func:`defaults` and :func:`build` need no torch until a model is built; the learner
 classes load on first access (``from r2wrap.baselines import SACBC``). All of them share one
@@ -32,9 +34,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from r2wrap.baselines.registry import METHODS, build, defaults, method_keys
+from r2wrap.baselines.registry import DICT_METHODS, METHODS, build, defaults, method_keys
 
 __all__ = [
+    "DICT_METHODS",
     "IBRL",
     "METHODS",
     "RLPD",

@@ -11,8 +11,10 @@ from r2wrap.transitions import Transitions
 
 require("stable_baselines3")
 
-from stable_baselines3 import SAC  # noqa: E402
+from gymnasium import spaces  # noqa: E402
+from stable_baselines3 import SAC, HerReplayBuffer  # noqa: E402
 from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
+from stable_baselines3.common.torch_layers import CombinedExtractor  # noqa: E402
 
 from r2wrap.baselines._buffers import NStepPairReplayBuffer, ReturnReplayBuffer  # noqa: E402
 from r2wrap.baselines.bc import SACBC  # noqa: E402
@@ -23,7 +25,7 @@ from r2wrap.baselines.ibrl import IBRL  # noqa: E402
 from r2wrap.baselines.rlpd import RLPD, LayerNormSACPolicy  # noqa: E402
 from r2wrap.baselines.sail import SACSAIL  # noqa: E402
 from r2wrap.baselines.stir2 import STIR2  # noqa: E402
-from r2wrap.sb3 import R2ReplayBuffer, add_demonstrations  # noqa: E402
+from r2wrap.sb3 import R2Callback, R2DictReplayBuffer, R2ReplayBuffer, add_demonstrations  # noqa: E402
 from r2wrap.sb3.demo_mix import DemoMixMixin, DemoMixReplayBuffer, R2DemoMixReplayBuffer  # noqa: E402
 
 Built = tuple[Any, list[Any]]
@@ -79,8 +81,26 @@ def _mixed(kw: dict[str, Any], base: type, demos: Transitions, fraction: float, 
     return {**kw, "replay_buffer_class": mixed, "replay_buffer_kwargs": rb}
 
 
+#: HER's settings with ``her=true`` (SB3's defaults, as its HER examples): 4 virtual goals per real one,
+#: each an achieved goal from later in the same episode. ``hyper['replay_buffer_kwargs']`` wins.
+HER_KWARGS: dict[str, Any] = {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
+
+
+def _is_dict(env: Any) -> bool:
+    return isinstance(env.observation_space, spaces.Dict)
+
+
 def _make(cls: Any, env: Any, own: dict[str, Any], kw: dict[str, Any], common: dict[str, Any]) -> Any:
-    policy = LayerNormSACPolicy if common["recipe"]["critic_layer_norm"] else "MlpPolicy"
+    layer_norm = common["recipe"]["critic_layer_norm"]
+    if _is_dict(env):  # SB3's MultiInputPolicy is SACPolicy with CombinedExtractor
+        policy: Any = LayerNormSACPolicy if layer_norm else "MultiInputPolicy"
+        if layer_norm:
+            kw = {**kw, "policy_kwargs": {"features_extractor_class": CombinedExtractor, **kw["policy_kwargs"]}}
+    else:
+        policy = LayerNormSACPolicy if layer_norm else "MlpPolicy"
+    if common["recipe"].get("her"):  # registry: only with Dict observations and demo_fraction 0
+        rb = {**HER_KWARGS, **(kw.get("replay_buffer_kwargs") or {})}
+        kw = {**kw, "replay_buffer_class": HerReplayBuffer, "replay_buffer_kwargs": rb}
     return cls(policy, env, **own, **kw, seed=common["seed"], tensorboard_log=common["tensorboard_log"])
 
 
@@ -116,12 +136,37 @@ def _own_demo_batch(cls: Any) -> Callable[..., Built]:
     return build
 
 
+def _r2_her(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
+    """SAC-R² with HER (README, "R² + HER"): SB3's HerReplayBuffer and :class:`r2wrap.sb3.R2Callback`.
+
+    The callback labels the real transitions before each online success; the demos get R² labels
+    once, when written (the bonus the callback starts with), and are registered as HER episodes.
+    """
+    r2 = {k: own.pop(k) for k in ("horizon", "bonus", "success_reward", "mode", "adaptive", "decay")}
+    callback = R2Callback(
+        horizon=r2["horizon"],
+        bonus=r2["bonus"],
+        mode=r2["mode"],
+        success_reward=r2["success_reward"],
+        adaptive=r2["adaptive"],
+        decay=r2["decay"],
+    )
+    model = _make(SAC, env, own, kw, common)
+    if demos is not None:
+        options = {k: r2[k] for k in ("horizon", "bonus", "success_reward", "mode")}
+        add_demonstrations(model.replay_buffer, demos, gamma=model.gamma, relabel=True, **options)
+    return model, [callback]
+
+
 def _r2_buffer(cls: Any) -> Callable[..., Built]:
     """SAC-R² (``cls`` SAC) and IBRL: the R² buffer, demos R²-labelled, mixed if demo_fraction > 0."""
 
     def build(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
+        if common["recipe"]["her"]:
+            return _r2_her(env, demos, own, kw, **common)
         rb = _r2_buffer_kwargs(own, kw)
-        kw = {**kw, "replay_buffer_class": R2ReplayBuffer, "replay_buffer_kwargs": rb}
+        base = R2DictReplayBuffer if _is_dict(env) else R2ReplayBuffer
+        kw = {**kw, "replay_buffer_class": base, "replay_buffer_kwargs": rb}
         fraction = common["recipe"]["demo_fraction"]
         if demos is not None and fraction > 0:
             return _make(cls, env, own, _mixed(kw, R2ReplayBuffer, demos, fraction, relabel=True), common), []

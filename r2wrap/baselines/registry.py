@@ -15,7 +15,7 @@ import numpy as np
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.transitions import Transitions
 
-__all__ = ["METHODS", "build", "defaults", "method_keys"]
+__all__ = ["DICT_METHODS", "METHODS", "build", "defaults", "method_keys"]
 
 METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly", "rlpd", "ibrl")
 
@@ -37,7 +37,8 @@ _SAC: dict[str, Any] = {
 # The training recipe every method takes alike, each its own setting (RLPD's pieces, issue 12):
 # the share of each batch drawn from the demonstrations, LayerNorm in the critic, the number of
 # critics. `gradient_steps` (updates per env step) and `learning_rate` are in _SAC above.
-_RECIPE: dict[str, Any] = {"demo_fraction": 0.0, "critic_layer_norm": False, "n_critics": 2}
+# `her`: SB3's HerReplayBuffer (goal-conditioned envs with Dict observations only, DICT_METHODS).
+_RECIPE: dict[str, Any] = {"demo_fraction": 0.0, "critic_layer_norm": False, "n_critics": 2, "her": False}
 # Methods whose own recipe differs. r2: RLPD's symmetric sampling (demos, when there are any, are
 # half of every batch). bc/stir2/bconly: None keeps their own demo batch (``batch_size`` online +
 # ``demo_batch_size`` demo rows); a number splits one batch of ``batch_size`` rows instead.
@@ -83,6 +84,10 @@ _METHOD_KEYS: dict[str, dict[str, Any]] = {
     # RL actor almost everywhere and success falls, which these two are there to study).
     "ibrl": {**_R2, "bc_updates": 2000, "demo_batch_size": 64, "lambda_bc": 0.0, "select_margin": 0.0},
 }
+# The methods that take Dict observations (Gymnasium-Robotics' Fetch tasks), with SB3's MultiInputPolicy:
+# their update reads the batch only through the policy. The others index or concatenate observation
+# tensors (n-step views, stored returns, the BC terms, the demo-mix stores) and refuse Dict spaces.
+DICT_METHODS: tuple[str, ...] = ("sac", "demo", "r2")
 # Which methods refuse to run without demonstrations (the others run with demos=None).
 NEEDS_DEMOS: frozenset[str] = frozenset({"demo", "bc", "stir2", "bconly", "rlpd", "ibrl"})
 
@@ -130,7 +135,8 @@ def defaults(method: str) -> dict[str, Any]:
         ``policy_kwargs``), the recipe every method takes alike — ``demo_fraction`` (the share of
         each batch drawn from the demonstrations, kept apart in an
         :class:`r2wrap.sb3.DemoMixReplayBuffer`), ``critic_layer_norm`` (LayerNorm in the critic),
-        ``n_critics``, ``gradient_steps`` (updates per env step), ``learning_rate`` — and the
+        ``n_critics``, ``gradient_steps`` (updates per env step), ``learning_rate``, ``her`` (SB3's
+        ``HerReplayBuffer``, 4 "future" goals; goal-conditioned Dict-observation envs only) — and the
         method's own weights: ``lambda_n``/``n_steps`` (n-step TD),
         ``lambda_bc``/``q_filter``/``demo_batch_size`` (BC term), ``sail_alpha``/``sail_clip`` (SAIL),
         ``horizon``/``bonus``/``success_reward``/``mode``/``adaptive``/``decay`` (R²),
@@ -209,6 +215,8 @@ def _validate_recipe(method: str, h: dict[str, Any]) -> None:
             f"method 'ibrl' puts its BC term (`lambda_bc`={h['lambda_bc']!r}) on the batch's demo-mix rows: "
             "`demo_fraction` should be > 0. Received 0"
         )
+    if not isinstance(h["her"], bool):
+        raise InvalidParameterError(f"`her` should be true or false. Received {h['her']!r}")
     if not isinstance(h["critic_layer_norm"], bool):
         raise InvalidParameterError(f"`critic_layer_norm` should be true or false. Received {h['critic_layer_norm']!r}")
     if not _is_int(h["n_critics"], 1):
@@ -229,6 +237,51 @@ def _validate_recipe(method: str, h: dict[str, Any]) -> None:
             )
 
 
+def _is_dict_space(space: Any) -> bool:
+    from gymnasium import spaces
+
+    return isinstance(space, spaces.Dict)
+
+
+def _check_observations(method: str, env: Any, recipe: dict[str, Any]) -> None:
+    """Dict observations only for :data:`DICT_METHODS`, without the demo mix; ``her`` only with them."""
+    space = env.observation_space
+    if not _is_dict_space(space):
+        if recipe["her"]:
+            raise InvalidParameterError(
+                "`her` (SB3's HerReplayBuffer) needs a goal-conditioned env with Dict observations "
+                f"(observation, achieved_goal, desired_goal); this env's observation space is "
+                f"{type(space).__name__} of shape {space.shape}. Pass her=false"
+            )
+        return
+    if method not in DICT_METHODS:
+        raise InvalidParameterError(
+            f"method {method!r} does not take Dict observations (this env's: keys {sorted(space.spaces)}); "
+            f"the methods that do: {', '.join(DICT_METHODS)}"
+        )
+    if recipe["demo_fraction"]:
+        raise InvalidParameterError(
+            f"`demo_fraction`={recipe['demo_fraction']!r}: demo_fraction > 0 is not available for Dict observations "
+            "(the demo-mix buffers hold flat observations only); pass --set demo_fraction=0 "
+            "(the demos then go into the replay buffer, or the HER buffer with her=true)"
+        )
+
+
+def _check_dict_demos(space: Any, demos: Transitions) -> None:
+    obs = demos.observations
+    names = tuple(getattr(obs.dtype, "names", None) or ())
+    if sorted(names) != sorted(space.spaces):
+        raise SpaceMismatchError(
+            f"demonstration observations have the keys {sorted(names)}, "
+            f"the env's Dict observations {sorted(space.spaces)}"
+        )
+    for key, sub in space.spaces.items():
+        if tuple(obs[key].shape[1:]) != tuple(sub.shape):
+            raise SpaceMismatchError(
+                f"demonstration observations[{key!r}] have shape {obs[key].shape[1:]}, the env's {sub.shape}"
+            )
+
+
 def _check_demos(method: str, env: Any, demos: Any) -> Transitions | None:
     if demos is None:
         if method in NEEDS_DEMOS:
@@ -240,7 +293,9 @@ def _check_demos(method: str, env: Any, demos: Any) -> Transitions | None:
 
         demos = as_transitions(demos)
     obs_shape, act_shape = env.observation_space.shape, env.action_space.shape
-    if tuple(demos.observations.shape[1:]) != tuple(obs_shape):
+    if _is_dict_space(env.observation_space):
+        _check_dict_demos(env.observation_space, demos)
+    elif tuple(demos.observations.shape[1:]) != tuple(obs_shape):
         raise SpaceMismatchError(
             f"demonstration observations have shape {demos.observations.shape[1:]}, the env's {obs_shape}"
         )
@@ -255,7 +310,7 @@ def _check_demos(method: str, env: Any, demos: Any) -> Transitions | None:
 def _split(method: str, h: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """SB3 SAC kwargs (net_arch/weight_decay/n_critics folded into policy_kwargs), the method's own, the recipe's."""
     own = {k: h.pop(k) for k in list(h) if k in _METHOD_KEYS[method]}
-    recipe = {"demo_fraction": h.pop("demo_fraction"), "critic_layer_norm": h.pop("critic_layer_norm")}
+    recipe = {k: h.pop(k) for k in ("demo_fraction", "critic_layer_norm", "her")}
     policy_kwargs = dict(h.pop("policy_kwargs", None) or {})
     policy_kwargs.setdefault("net_arch", h.pop("net_arch"))
     policy_kwargs.setdefault("n_critics", h.pop("n_critics"))
@@ -286,6 +341,12 @@ def build(
         ``bconly`` takes no env steps: its ``learn(total_timesteps)`` makes ``bc_updates`` (default
         ``total_timesteps``) BC updates and counts each as one timestep, so callbacks that act every
         N calls (evaluation, checkpoints) still work.
+        **Dict observations** (the Fetch tasks) are taken by :data:`DICT_METHODS` (``sac``, ``demo``,
+        ``r2``) with SB3's ``MultiInputPolicy`` and ``demo_fraction=0`` (the demo-mix buffers hold
+        flat observations only): ``demo`` a ``DictReplayBuffer`` with the demos, ``r2`` an
+        :class:`r2wrap.sb3.R2DictReplayBuffer`. With ``her=True`` the buffer is SB3's
+        ``HerReplayBuffer`` and ``r2`` returns an :class:`r2wrap.sb3.R2Callback` in the callbacks (the
+        README's "R² + HER"); the demos are written into the HER buffer, R²-labelled once for ``r2``.
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
@@ -310,9 +371,10 @@ def build(
         The model (an SB3 ``SAC`` or subclass) and the callbacks for ``model.learn(..., callback=)``.
 
     Raises:
-        InvalidParameterError: an unknown method or `hyper` key, a negative weight, or no demos for
-            a method that needs them.
-        SpaceMismatchError: demonstrations whose shapes differ from the env's.
+        InvalidParameterError: an unknown method or `hyper` key, a negative weight, no demos for
+            a method that needs them, Dict observations for a method outside :data:`DICT_METHODS`
+            or with ``demo_fraction`` > 0, or ``her`` without Dict observations.
+        SpaceMismatchError: demonstrations whose shapes (or Dict keys) differ from the env's.
     """
     m = _check_method(method)
     h = _validate_hyper(m, hyper)
@@ -325,6 +387,7 @@ def build(
                 "but there are none (demos=None): pass demonstrations (--demos) or set demo_fraction=0"
             )
         recipe["demo_fraction"] = 0.0  # r2 without demonstrations: R² on the online successes alone
+    _check_observations(m, env, recipe)
     from r2wrap.baselines import _builders
 
     return _builders.BUILDERS[m](env, demos, own, sac_kwargs, recipe=recipe, seed=seed, tensorboard_log=tensorboard_log)

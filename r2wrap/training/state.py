@@ -164,6 +164,15 @@ def load_state(folder: Path, model: Any, callbacks: Sequence[Any]) -> dict[str, 
     return state
 
 
+def _same_obs(obs: Any, saved: Any) -> bool:
+    """Whether two VecEnv observations (arrays, or dicts of arrays for Dict spaces) agree."""
+    if isinstance(obs, dict) and isinstance(saved, dict):
+        return obs.keys() == saved.keys() and all(_same_obs(obs[k], saved[k]) for k in obs)
+    if isinstance(saved, np.ndarray) and isinstance(obs, np.ndarray) and obs.shape == saved.shape:
+        return bool(np.allclose(obs, saved))
+    return False
+
+
 def _reset_env(model: Any, state: dict[str, Any]) -> None:
     venv = model.get_env()
     if hasattr(venv, "_seeds"):  # a seed left for the next reset would override the restored generators
@@ -174,8 +183,7 @@ def _reset_env(model: Any, state: dict[str, Any]) -> None:
     obs = venv.reset()
     saved = state["sb3"].get("_last_obs")
     boundary = bool(state.get("at_episode_boundary", True))
-    same = isinstance(saved, np.ndarray) and isinstance(obs, np.ndarray) and obs.shape == saved.shape
-    same = same and bool(np.allclose(obs, saved))
+    same = _same_obs(obs, saved)
     if not same or not boundary:
         why = "the checkpoint was taken mid-episode" if not boundary else "the env has state beyond its generators"
         warnings.warn(

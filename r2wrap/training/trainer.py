@@ -150,7 +150,11 @@ def _buffer_bytes(model: Any) -> int:
     buf = getattr(model, "replay_buffer", None)
     if buf is None:
         return 0
-    return sum(v.nbytes for v in vars(buf).values() if isinstance(v, np.ndarray))
+    arrays = [v for v in vars(buf).values() if isinstance(v, np.ndarray)]
+    for v in vars(buf).values():  # DictReplayBuffer / HerReplayBuffer: one array per observation key
+        if isinstance(v, dict):
+            arrays += [a for a in v.values() if isinstance(a, np.ndarray)]
+    return sum(a.nbytes for a in arrays)
 
 
 def _model_bytes(model: Any) -> int:
