@@ -36,7 +36,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("task", nargs="?", help="a task (metaworld/reach-v3), a Gymnasium id or a module:Class entry point")
     p.add_argument(
         "--method",
-        help="sac, demo, fd, bc, sail, r2, stir2, bconly, rlpd, ibrl (default r2; Dict-observation tasks, robotics/Fetch*: sac, demo, r2)",
+        help="sac, demo, fd, bc, sail, r2, stir2, bconly, rlpd, ibrl (default r2; "
+        "on Dict-observation tasks, robotics/Fetch*: sac, demo, r2)",
     )
     p.add_argument("--demos", help="dataset id, e.g. r2wrap/metaworld-reach-v3/expert-v0 (see `r2wrap datasets list`)")
     p.add_argument("--steps", type=int, help="environment steps (default 20000)")
@@ -54,7 +55,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="set an option or learner setting (repeatable; VALUE is YAML), e.g. her=true (HER on robotics/Fetch* tasks)",
+        help="set an option or learner setting (repeatable; VALUE is YAML), e.g. her=true (HER, robotics/Fetch*)",
     )
     p.add_argument(
         "--env-option",
