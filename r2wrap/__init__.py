@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from r2wrap.bound import check_bonus, max_bonus
+from r2wrap.bound import check_bonus, max_bonus, no_delay_bonus
 from r2wrap.episodes import Episode, EpisodeEnd, EpisodeRelabeler, episode_end
 from r2wrap.errors import (
     BonusAboveBoundError,
@@ -51,6 +51,7 @@ __all__ = [
     "episode_end",
     "make_env",
     "max_bonus",
+    "no_delay_bonus",
     "relabel_rewards",
     "steps_to_end",
 ]

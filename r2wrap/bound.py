@@ -13,6 +13,7 @@ __all__ = [
     "check_bonus",
     "default_bonus",
     "max_bonus",
+    "no_delay_bonus",
     "validate_bonus",
     "validate_gamma",
     "validate_horizon",
@@ -84,6 +85,42 @@ def max_bonus(success_reward: float, horizon: int, gamma: float | None = None) -
     if g is None:
         return r / n
     return r * g**n / sum(g**i for i in range(n))
+
+
+def no_delay_bonus(success_reward: float, gamma: float) -> float:
+    """Return ``R·(1 − γ)``, the largest bonus under which finishing sooner is never worth less.
+
+    Note:
+        Eq. (1) protects an episode that starts at least L steps from success: its last L
+        transitions get the bonus whatever path it takes. It does not protect a state k < L steps
+        from success. An episode that succeeds after n ≤ L + 1 transitions is worth
+        ``V(n) = b·(1 − γ^(n−1))/(1 − γ) + γ^(n−1)·R``. So ``V(n+1) − V(n) = γ^(n−1)·(b − R(1 − γ))``,
+        and every step of delay *gains* value when ``b > R(1 − γ)``. At the eq. (1) bound
+        (b = 17.1, R = 100, γ = 0.95, L = 5), a state one step from success is worth 100 if the
+        agent finishes now and 155 if it takes six steps. An agent that learns this dawdles at
+        the edge of the goal; this was measured on metaworld/reach-v3, see benchmarks/results/dip/.
+        With ``b ≤ R(1 − γ)``, V(n) never increases with n, for any L; the value does not depend
+        on L. Eq. (1)'s bound is the larger of the two exactly when ``γ^L > 1/2`` (the paper's
+        γ = 0.95, L = 5: γ^L = 0.77), so a bonus under both is ``min(max_bonus(R, L, γ), R·(1 − γ))``.
+
+    Example:
+        >>> round(no_delay_bonus(100.0, 0.95), 6)
+        5.0
+        >>> round(max_bonus(100.0, 5, 0.95) / no_delay_bonus(100.0, 0.95), 2)  # eq. (1) allows 3.4x more
+        3.42
+
+    Args:
+        success_reward: R (> 0).
+        gamma: the learner's discount in (0, 1]; at γ = 1 the bound is 0 (any bonus rewards delay).
+
+    Raises:
+        InvalidParameterError: R ≤ 0, or γ not in (0, 1].
+    """
+    r = validate_success_reward(success_reward)
+    g = validate_gamma(gamma)
+    if g is None:
+        raise InvalidParameterError("`gamma` should be in the interval (0, 1]. Received None")
+    return r * (1.0 - g)
 
 
 def default_bonus(
