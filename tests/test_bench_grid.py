@@ -78,16 +78,19 @@ def test_sweep_union_shares_the_common_point_and_bonus_scale_is_times_the_bound(
     assert grid.runs[0].name == "metaworld-button-press-v3/r2-horizon1-bonus_scale1-seed0"
 
 
-def test_table1_grid_has_every_task_at_its_budget() -> None:
+def test_table1_grid_has_every_task_at_the_budget_of_benchmarks_table1_py() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("table1_queue", ROOT / "benchmarks" / "table1.py")
+    assert spec is not None and spec.loader is not None
+    queue = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(queue)
     grid = load_grid(ROOT / "benchmarks" / "table1.yaml")
     budgets = {r.task: r.steps for r in grid.runs}
-    assert budgets == {
-        "metaworld/reach-v3": 25000,
-        "metaworld/button-press-v3": 15000,
-        "metaworld/drawer-close-v3": 15000,
-        "metaworld/sweep-into-v3": 50000,
-    }
-    assert len(grid.runs) == 4 * 9 * 3
+    assert budgets == {queue.env_id(t): queue.BUDGETS[t] for t in queue.TABLE1_TASKS}
+    assert budgets["metaworld/reach-v3"] == 25000 and budgets["pybullet/slide-block-v0"] == 15000
+    assert sorted({r.method for r in grid.runs}) == sorted(queue.METHODS)
+    assert len(grid.runs) == 8 * 10 * 3
     assert {(r.config["eval_every"], r.config["eval_episodes"]) for r in grid.runs} == {(2500, 50)}
 
 
