@@ -124,10 +124,35 @@ def _fmt_runs(curves: list[tuple[list[int], list[float]]]) -> str:
     return f"{np.mean(finals):.2f}{spread} / {np.mean(conv) / 1000:.1f}k (n={len(curves)})"
 
 
+def stability(steps: list[int], rates: list[float], level: float = 0.90) -> tuple[int | None, float]:
+    """Issue 12's stability goal for one run: the first step at ``level`` or above, and the largest drop
+    between consecutive evaluations from there on (0.0 if none; ``(None, nan)`` if never reached).
+
+    >>> stability([0, 1, 2, 3, 4], [0.0, 0.92, 1.0, 0.34, 0.5])
+    (1, 0.66)
+    >>> stability([0, 1], [0.0, 0.5])
+    (None, nan)
+    """
+    first = next((i for i, r in enumerate(rates) if r >= level), None)
+    if first is None:
+        return None, float("nan")
+    drops = [a - b for a, b in zip(rates[first:], rates[first + 1 :], strict=False)]
+    return steps[first], round(max([0.0, *drops]), 4)
+
+
+def _fmt_stability(curves: list[tuple[list[int], list[float]]]) -> str:
+    cells = []
+    for s, r in curves:
+        at, drop = stability(s, r)
+        cells.append("never" if at is None else f"{at / 1000:g}k / {drop:.2f}")
+    return ", ".join(cells)
+
+
 def table(tasks: tuple[str, ...] = TASKS) -> str:
     lines = [
-        "| task | method | ours: final ± std / converge (seeds) | last-3 mean | paper | per-seed final |",
-        "|---|---|---|---|---|---|",
+        "| task | method | ours: final ± std / converge (seeds) | last-3 mean | paper | per-seed final "
+        "| per seed: first ≥ .90 / largest drop after |",
+        "|---|---|---|---|---|---|---|",
     ]
     for task in tasks:
         found = runs(task)
@@ -137,7 +162,10 @@ def table(tasks: tuple[str, ...] = TASKS) -> str:
             paper_txt = f"{paper[0]:.2f} / {paper[1] / 1000:.0f}k" if paper and "-" not in method else "–"
             last3 = np.mean([np.mean(r[-3:]) for _, r in curves])
             per_seed = ", ".join(f"{r[-1]:.2f}" for _, r in curves)
-            lines.append(f"| {task} | `{method}` | {_fmt_runs(curves)} | {last3:.2f} | {paper_txt} | {per_seed} |")
+            lines.append(
+                f"| {task} | `{method}` | {_fmt_runs(curves)} | {last3:.2f} | {paper_txt} | {per_seed} "
+                f"| {_fmt_stability(curves)} |"
+            )
     return "\n".join(lines)
 
 
@@ -180,7 +208,10 @@ def main() -> int:
         "mean over the seeds present. Paper: Table 1 of Bujalance & Moutarde (2023). "
         "A `-fixedgoal` suffix: the fixed-goal form (`num_goals=1, goal_seed=0`). "
         "The `pybullet-*` rows are our PyBullet rebuilds of the paper's RLBench tasks at 15k steps; their "
-        "paper column is the RLBench row (70k–300k steps).\n\n" + table() + "\n\n"
+        "paper column is the RLBench row (70k–300k steps). The last column is issue 12's stability goal "
+        "(after first reaching .90, never dropping by more than .10 between consecutive evaluations): per "
+        "seed, the step of the first evaluation at .90 or more and the largest drop from one evaluation to "
+        "the next after it.\n\n" + table() + "\n\n"
         "## Few-demo tasks (issue 12, section 3)\n\n"
         "The first 3 or 10 episodes of each task's 100-episode expert dataset (`--set demo_episodes=N`, the "
         "`-3demos` / `-10demos` suffix), 25k steps; the same evaluation.\n\n" + table(FEW_DEMO_TASKS) + "\n"
