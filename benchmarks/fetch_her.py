@@ -155,8 +155,24 @@ def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int)
     return out
 
 
+def no_action_floor(seed: int, episodes: int) -> float:
+    """Success of a policy that never moves (zero actions) on a run's evaluation episodes.
+
+    Fetch samples some goals within the 5 cm success radius of the puck's start, so these episodes
+    succeed whatever the policy does: a learner at this rate has not learnt to push.
+    """
+    import numpy as np
+
+    from r2wrap.tasks import make_env
+    from r2wrap.training.evaluation import evaluate_success
+
+    env = make_env(TASK, seed=10_000 + seed, gamma=0.95)
+    return float(evaluate_success(lambda o: np.zeros(4), env, episodes)["success_rate"])
+
+
 def report() -> str:
-    """A Markdown table (mean ± std of the final and last-3 success over seeds) and ``fetch_push.png``."""
+    """A Markdown table (mean ± std of the final and last-3 success over seeds, and the no-action floor of
+    the same evaluation episodes) and ``fetch_push.png``."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -164,8 +180,8 @@ def report() -> str:
     import numpy as np
 
     lines = [
-        "| method | seeds | final ± std | last-3 mean | best | per-seed final | steps/s |",
-        "|---|---|---|---|---|---|---|",
+        "| method | seeds | final ± std | last-3 mean | best | per-seed final | no-action floor per seed | steps/s |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     for method in METHODS:
@@ -178,11 +194,14 @@ def report() -> str:
             with open(p.parent / "curve.csv") as f:
                 curves.append([(int(r["step"]), float(r["success_rate"])) for r in csv.DictReader(f)])
         finals = [s["final_success_rate"] for s in sums]
+        floors = [no_action_floor(s["seed"], s["eval_episodes"]) for s in sums]
         lines.append(
             f"| `{method}` | {len(sums)} | {np.mean(finals):.2f} ± {np.std(finals):.2f} | "
             f"{np.mean([s['mean_success_last_3'] for s in sums]):.2f} | "
             f"{np.mean([s['best_success_rate'] for s in sums]):.2f} | "
-            f"{', '.join(f'{x:.2f}' for x in finals)} | {np.mean([s['env_steps_per_s'] for s in sums]):.0f} |"
+            f"{', '.join(f'{x:.2f}' for x in finals)} | "
+            f"{', '.join(f'{x:.2f}' for x in floors)} | "
+            f"{np.mean([s['env_steps_per_s'] for s in sums]):.0f} |"
         )
         steps = sorted(set.intersection(*(set(x for x, _ in c) for c in curves)))
         rates = np.array([[dict(c)[x] for x in steps] for c in curves])
