@@ -92,6 +92,14 @@ PAPER = {
         "r2": (0.90, 25e3),
     },
 }
+#: The budget of each task, for the column heads (``benchmarks/table1.py``'s BUDGETS).
+BUDGETS_K = {
+    "reach-v3": "25k",
+    "button-press-v3": "25k",
+    "drawer-close-v3": "15k",
+    "sweep-into-v3": "50k",
+    **{t: "15k" for t in TASKS if t.startswith("pybullet-")},
+}
 #: Issue 12's few-demo tasks (``benchmarks/table1.py``'s FEW_DEMO_BUDGETS): no paper column.
 FEW_DEMO_TASKS = ("assembly-v3", "box-close-v3", "coffee-push-v3", "stick-pull-v3")
 ORDER = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd", "ibrl")
@@ -169,6 +177,23 @@ def table(tasks: tuple[str, ...] = TASKS) -> str:
     return "\n".join(lines)
 
 
+def matrix(tasks: tuple[str, ...] = TASKS) -> str:
+    """At a glance: one row per method (no probes), one column per task measured, the mean final success
+    (and the number of seeds)."""
+    found = {task: runs(task) for task in tasks}
+    measured = [t for t in tasks if found[t]]
+    methods = [m for m in ORDER if any(m in found[t] for t in measured)]
+    head = "| method | " + " | ".join(f"{t} ({BUDGETS_K.get(t, '?')})" for t in measured) + " |"
+    lines = [head, "|---|" + "---|" * len(measured)]
+    for m in methods:
+        cells = []
+        for t in measured:
+            curves = found[t].get(m)
+            cells.append(f"{np.mean([r[-1] for _, r in curves]):.2f} ({len(curves)})" if curves else "–")
+        lines.append(f"| `{m}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def plot(task: str) -> Path | None:
     import matplotlib
 
@@ -211,7 +236,11 @@ def main() -> int:
         "paper column is the RLBench row (70k–300k steps). The last column is issue 12's stability goal "
         "(after first reaching .90, never dropping by more than .10 between consecutive evaluations): per "
         "seed, the step of the first evaluation at .90 or more and the largest drop from one evaluation to "
-        "the next after it.\n\n" + table() + "\n\n"
+        "the next after it.\n\n## At a glance\n\nMean final success (seeds), the methods without probe settings:\n\n"
+        + matrix()
+        + "\n\n## Every run\n\n"
+        + table()
+        + "\n\n"
         "## Few-demo tasks (issue 12, section 3)\n\n"
         "The first 3 or 10 episodes of each task's 100-episode expert dataset (`--set demo_episodes=N`, the "
         "`-3demos` / `-10demos` suffix), 25k steps; the same evaluation.\n\n" + table(FEW_DEMO_TASKS) + "\n"
