@@ -1,4 +1,5 @@
-"""benchmarks/table1_report.py's stability column: issue 12's "no drop > .10 after first reaching .90"."""
+"""Issue 12's stability measure, the at-a-glance and every-run tables (r2wrap.bench.results), and
+benchmarks/table1_report.py's generated blocks of RESULTS.md."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
+from r2wrap.bench.paper import PAPER_TABLE1, paper_cell
+from r2wrap.bench.results import RunRecord, glance_table, run_label, run_table, stability
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -20,6 +24,11 @@ def _report() -> Any:
     return module
 
 
+def _rec(task: str, method: str, seed: int, rates: list[float], variant: str | None = None) -> RunRecord:
+    curve = [{"step": str(2500 * i), "success_rate": str(r)} for i, r in enumerate(rates)]
+    return RunRecord(f"{method}-{seed}", task, method, seed, {"variant": variant} if variant else {}, curve, True)
+
+
 @pytest.mark.parametrize(
     ("rates", "expected"),
     [
@@ -30,10 +39,73 @@ def _report() -> Any:
     ],
 )
 def test_first_step_at_90_and_largest_drop_after(rates: list[float], expected: tuple[int, float]) -> None:
-    at, drop = _report().stability(list(range(len(rates))), rates)
+    at, drop = stability(list(range(len(rates))), rates)
     assert (at, drop) == (expected[0], pytest.approx(expected[1]))
 
 
 def test_never_reaching_90() -> None:
-    at, drop = _report().stability([0, 2500], [0.0, 0.89])
+    at, drop = stability([0, 2500], [0.0, 0.89])
     assert at is None and math.isnan(drop)
+
+
+def test_a_tagged_recipe_keeps_its_own_row_and_gets_no_paper_cell() -> None:
+    recs = [
+        _rec("metaworld/reach-v3", "r2", 0, [0.0, 0.4]),
+        _rec("metaworld/reach-v3", "r2", 1, [0.0, 0.2]),
+        _rec("metaworld/reach-v3", "r2", 0, [0.0, 1.0], variant="b5"),
+    ]
+    assert [run_label(r) for r in recs] == ["r2", "r2", "r2-b5"]
+    rows = run_table(recs, order=("r2",)).splitlines()[2:]
+    assert len(rows) == 2
+    cells = [c.strip() for c in rows[0].split("|")[1:-1]]
+    assert cells[1] == "`r2`" and cells[2].startswith("0.30 ± 0.10 /") and "(n=2)" in cells[2]
+    assert cells[4] == "0.90 / 25k" and cells[5] == "0.40, 0.20" and cells[6] == "never, never"
+    tagged = [c.strip() for c in rows[1].split("|")[1:-1]]
+    assert tagged[1] == "`r2-b5`" and tagged[4] == "–" and tagged[6] == "2.5k / 0.00"
+
+
+def test_rows_follow_the_given_task_and_method_order() -> None:
+    recs = [
+        _rec("pybullet/reach-target-v0", "stir2", 0, [0.0, 1.0]),
+        _rec("metaworld/reach-v3", "stir2", 0, [0.0, 0.5]),
+        _rec("metaworld/reach-v3", "bconly", 0, [0.0, 0.9]),
+    ]
+    rows = run_table(recs, order=("bconly", "stir2"), tasks=("metaworld/reach-v3", "pybullet/reach-target-v0"))
+    firsts = [[c.strip() for c in line.split("|")[1:3]] for line in rows.splitlines()[2:]]
+    assert firsts == [
+        ["metaworld/reach-v3", "`bconly`"],
+        ["metaworld/reach-v3", "`stir2`"],
+        ["pybullet/reach-target-v0", "`stir2`"],
+    ]
+
+
+def test_glance_leaves_out_tagged_recipes_and_counts_seeds() -> None:
+    recs = [
+        _rec("metaworld/reach-v3", "r2", 0, [0.0, 0.4]),
+        _rec("metaworld/reach-v3", "r2", 1, [0.0, 0.2]),
+        _rec("metaworld/reach-v3", "r2", 0, [0.0, 1.0], variant="b5"),
+        _rec("pybullet/flip-switch-v0", "sac", 0, [0.0, 0.0]),
+    ]
+    lines = glance_table(recs, order=("sac", "r2")).splitlines()
+    assert lines[0] == "| method | metaworld/reach-v3 (2.5k) | pybullet/flip-switch-v0 (2.5k) |"
+    assert lines[2:] == ["| `sac` | – | 0.00 (1) |", "| `r2` | 0.30 (2) | – |"]
+
+
+def test_paper_cells() -> None:
+    assert set(PAPER_TABLE1) == set(_report().TASKS)
+    assert paper_cell("metaworld/button-press-v3", "bc") == "1.00 / 5k"
+    assert paper_cell("metaworld/button-press-v3", "bconly") == "–"
+
+
+def test_results_md_blocks_are_filled_and_the_prose_kept() -> None:
+    fill = _report().fill
+    text = "intro\n<!-- BEGIN table1_report:glance -->\nold\ntable\n<!-- END table1_report:glance -->\nprose\n"
+    out = fill(text, {"glance": "| new |"})
+    assert out == "intro\n<!-- BEGIN table1_report:glance -->\n| new |\n<!-- END table1_report:glance -->\nprose\n"
+    assert fill(out, {"other": "x"}) == out  # a block it has no text for is left alone
+
+
+def test_committed_results_md_has_every_generated_block() -> None:
+    text = (ROOT / "benchmarks" / "RESULTS.md").read_text()
+    for name in ("glance", "every", "few-demo"):
+        assert f"<!-- BEGIN table1_report:{name} -->" in text and f"<!-- END table1_report:{name} -->" in text

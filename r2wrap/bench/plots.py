@@ -30,8 +30,11 @@ def _save(fig: Any, path: Path, **kwargs: Any) -> None:
     os.replace(tmp, path)
 
 
-def plot_curves(records: Sequence[RunRecord], out: Path, *, reps: int, seed: int = 0) -> list[Path]:
-    """``curves-<task>.png`` per task: the mean success rate over seeds with a bootstrap 95 % band."""
+def plot_curves(
+    records: Sequence[RunRecord], out: Path, *, reps: int, seed: int = 0, filename: str = "curves-{task}.png"
+) -> list[Path]:
+    """One PNG per task (``filename`` with ``{task}`` made file-safe): the mean success rate over seeds
+    of each row (:func:`r2wrap.bench.results.run_label`) with a bootstrap 95 % band."""
     from r2wrap.bench.aggregate import curve_band
     from r2wrap.bench.grid import _safe
 
@@ -51,9 +54,9 @@ def plot_curves(records: Sequence[RunRecord], out: Path, *, reps: int, seed: int
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
         ax.set_title(f"{task} — mean over seeds, shaded: bootstrap 95 % CI", fontsize=9)
-        ax.legend(fontsize=7, loc="best")
+        ax.legend(fontsize=7, loc="best", ncol=2 if len(groups) > 6 else 1)
         fig.tight_layout()
-        path = out / f"curves-{_safe(task)}.png"
+        path = out / filename.format(task=_safe(task))
         _save(fig, path)
         written.append(path)
     return written

@@ -8,7 +8,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from r2wrap.bench.results import collect_runs, describe_failures, final_scores, results_table, table1
+from r2wrap.bench.results import (
+    collect_runs,
+    describe_failures,
+    final_scores,
+    results_table,
+    run_table,
+    table1,
+)
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["Report", "write_report"]
@@ -37,7 +44,9 @@ def write_report(
 
     Note:
         Files: ``results.csv`` (one row per run and evaluation), ``table1.md`` (final success /
-        iterations to converge, mean ± std over seeds, per method and task), ``curves-<task>.png``,
+        iterations to converge, mean ± std over seeds, per method and task; then every row beside the
+        paper's Table 1 cell with the stability measure, :func:`r2wrap.bench.results.run_table`),
+        ``curves-<task>.png``,
         ``aggregate.md`` (IQM and optimality gap over the tasks with stratified-bootstrap 95 % CIs,
         and P(improvement) of each group over ``baseline``, default the first group),
         ``aggregate.png`` and ``profiles.png``; with ``figure2``, ``figure2.png`` and ``figure2.csv``.
@@ -45,6 +54,7 @@ def write_report(
     Raises:
         InvalidParameterError: ``root`` holds no run with a curve, or an unknown ``baseline``.
     """
+    from r2wrap.baselines.registry import METHODS
     from r2wrap.bench import aggregate as agg
     from r2wrap.bench import plots
     from r2wrap.training.run import atomic_write_text
@@ -75,7 +85,8 @@ def write_report(
         "`r2wrap.bench.iterations_to_converge`), mean ± std over seeds (population std), (seeds); "
         "`*`: a run is not finished."
     )
-    text = f"# {base.name}\n\n{rep.table}\n\n{note}\n"
+    every = run_table(records, order=METHODS)
+    text = f"# {base.name}\n\n{rep.table}\n\n{note}\n\n## Every run, beside the paper\n\n{every}\n"
     if failures:
         text += "\nFailed runs:\n\n" + "\n".join(f"- {f}" for f in failures) + "\n"
     path = base / "table1.md"

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -24,7 +25,11 @@ __all__ = [
     "TIMING_COLUMNS",
     "RunRecord",
     "collect_runs",
+    "glance_table",
     "iterations_to_converge",
+    "run_label",
+    "run_table",
+    "stability",
     "steps_to_threshold",
     "table1",
     "write_results_csv",
@@ -104,6 +109,23 @@ def steps_to_threshold(steps: Sequence[float], rates: Sequence[float], threshold
         if rate >= threshold - 1e-12:
             return int(step)
     return None
+
+
+def stability(steps: Sequence[float], rates: Sequence[float], level: float = 0.90) -> tuple[int | None, float]:
+    """Issue 12's stability measure of one run: the first step at ``level`` or above, and the largest
+    drop between consecutive evaluations from there on (0.0 if none; ``(None, nan)`` if never reached).
+
+    Example:
+        >>> stability([0, 1, 2, 3, 4], [0.0, 0.92, 1.0, 0.34, 0.5])
+        (1, 0.66)
+        >>> stability([0, 1], [0.0, 0.5])
+        (None, nan)
+    """
+    first = next((i for i, r in enumerate(rates) if r >= level - 1e-12), None)
+    if first is None:
+        return None, float("nan")
+    drops = [a - b for a, b in itertools.pairwise(rates[first:])]
+    return int(steps[first]), round(max([0.0, *drops]), 4)
 
 
 @dataclass
@@ -307,13 +329,113 @@ def curve_matrix(runs: Sequence[RunRecord]) -> tuple[list[int], np.ndarray]:
 
 
 def group_records(records: Sequence[RunRecord]) -> dict[str, dict[str, list[RunRecord]]]:
-    """task -> group -> runs (seeds), in first-appearance order."""
+    """task -> row label (:func:`run_label`) -> runs (seeds), in first-appearance order."""
     out: dict[str, dict[str, list[RunRecord]]] = {}
     for r in records:
-        out.setdefault(r.task, {}).setdefault(r.group, []).append(r)
+        out.setdefault(r.task, {}).setdefault(run_label(r), []).append(r)
     return out
 
 
 def describe_failures(status: Mapping[str, Mapping[str, Any]]) -> list[str]:
     """One line per failed run of a ``bench-status.json``."""
     return [f"{name}: {s.get('error')}" for name, s in status.items() if s.get("state") == "failed"]
+
+
+def run_label(record: RunRecord) -> str:
+    """A run's row name: the method, ``<method>-<variant>`` for a tagged recipe (``stir2-ln-q10``), or
+    the method and its swept settings."""
+    variant = record.settings.get("variant") if set(record.settings) == {"variant"} else None
+    return f"{record.method}-{variant}" if variant else record.group
+
+
+def _ordered(
+    records: Sequence[RunRecord], order: Sequence[str], tasks: Sequence[str] = ()
+) -> dict[str, dict[str, list[RunRecord]]]:
+    """task -> row label -> runs: the tasks in ``tasks`` (then the others), the methods in ``order`` (then
+    the others), each method's plain row before its tagged recipes."""
+    out: dict[str, dict[str, list[RunRecord]]] = {}
+    for r in records:
+        out.setdefault(r.task, {}).setdefault(run_label(r), []).append(r)
+
+    def key(item: tuple[str, list[RunRecord]]) -> tuple[int, int, str]:
+        label, runs = item
+        m = runs[0].method
+        return (list(order).index(m) if m in order else len(order), label != m, label)
+
+    def task_key(t: str) -> int:
+        return list(tasks).index(t) if t in tasks else len(tasks)
+
+    return {t: dict(sorted(out[t].items(), key=key)) for t in sorted(out, key=task_key)}
+
+
+def _k(step: float) -> str:
+    return f"{step / 1000:.3g}k"
+
+
+def run_table(
+    records: Sequence[RunRecord], *, order: Sequence[str] = (), tasks: Sequence[str] = (), level: float = 0.90
+) -> str:
+    """Every row of a grid (tagged recipes included) with the paper's cell and the stability measure.
+
+    Note:
+        Columns: final success mean ± std over seeds / mean :func:`iterations_to_converge` (seeds); the
+        mean of the last 3 evaluations; the paper's Table 1 cell (:func:`r2wrap.bench.paper.paper_cell`,
+        plain methods only); each seed's final; and each seed's :func:`stability` (the first step at
+        ``level`` and the largest drop after it). ``*`` marks a row with an unfinished run.
+
+    Example:
+        >>> curve = [{"step": str(s), "success_rate": str(v)} for s, v in [(0, 0), (2500, .95), (5000, .8)]]
+        >>> print(run_table([RunRecord("a", "metaworld/reach-v3", "r2", 0, {}, curve, True)]).splitlines()[-1])
+        | metaworld/reach-v3 | `r2` | 0.80 / 5k (n=1) | 0.58 | 0.90 / 25k | 0.80 | 2.5k / 0.15 |
+    """
+    from r2wrap.bench.paper import paper_cell
+
+    lines = [
+        "| task | method | final ± std / converge (seeds) | last-3 mean | paper | per-seed final "
+        f"| per seed: first ≥ {level:.2f} / largest drop after |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for task, rows in _ordered(records, order, tasks).items():
+        for label, runs in rows.items():
+            finals = np.array([r.rates[-1] for r in runs])
+            conv = float(np.mean([iterations_to_converge(r.steps, r.rates) for r in runs]))
+            spread = f" ± {finals.std():.2f}" if len(runs) > 1 else ""
+            star = "" if all(r.complete for r in runs) else "*"
+            last3 = np.mean([np.mean(r.rates[-3:]) for r in runs])
+            paper = paper_cell(task, label) if label == runs[0].method else "–"
+            cells = []
+            for r in runs:
+                at, drop = stability(r.steps, r.rates, level)
+                cells.append("never" if at is None else f"{_k(at)} / {drop:.2f}")
+            lines.append(
+                f"| {task} | `{label}` | {finals.mean():.2f}{spread} / {_k(conv)} (n={len(runs)}){star} | {last3:.2f} "
+                f"| {paper} | {', '.join(f'{f:.2f}' for f in finals)} | {', '.join(cells)} |"
+            )
+    return "\n".join(lines)
+
+
+def glance_table(records: Sequence[RunRecord], *, order: Sequence[str] = (), tasks: Sequence[str] = ()) -> str:
+    """One row per method (tagged recipes left out), one column per task with its budget: the mean
+    final success rate over seeds and the number of seeds.
+
+    Example:
+        >>> curve = [{"step": "0", "success_rate": "0"}, {"step": "15000", "success_rate": "0.5"}]
+        >>> print(glance_table([RunRecord("a", "t", "r2", s, {}, curve, True) for s in (0, 1)]))
+        | method | t (15k) |
+        |---|---|
+        | `r2` | 0.50 (2) |
+    """
+    plain = [r for r in records if not r.settings]
+    by = _ordered(plain, order, tasks)
+    cols = list(by)
+    methods = list(dict.fromkeys(label for t in cols for label in by[t]))
+    methods.sort(key=lambda m: list(order).index(m) if m in order else len(order))
+    budget = {t: max(r.steps[-1] for runs in by[t].values() for r in runs) for t in cols}
+    lines = ["| method | " + " | ".join(f"{t} ({_k(budget[t])})" for t in cols) + " |", "|---|" + "---|" * len(cols)]
+    for m in methods:
+        cells = []
+        for t in cols:
+            runs = by[t].get(m)
+            cells.append(f"{np.mean([r.rates[-1] for r in runs]):.2f} ({len(runs)})" if runs else "–")
+        lines.append(f"| `{m}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
