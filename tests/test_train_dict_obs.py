@@ -183,3 +183,13 @@ def test_demo_mix_her_on_box_and_mismatched_demos_are_refused() -> None:
     renamed.dtype.names = ("achieved_goal", "desired_goal", "obs")
     with pytest.raises(SpaceMismatchError, match="have the keys"):
         build("demo", _env(), demos=dataclasses.replace(demos, observations=renamed), seed=0, hyper=TINY)
+
+
+def test_her_without_demos_needs_a_finished_episode_before_the_first_update() -> None:
+    # SB3 itself fails later, mid-training, with "Unable to sample before the end of the first episode"
+    with pytest.raises(InvalidParameterError, match=r"`learning_starts`=10 with her=true and no demonstrations.*>= 50"):
+        build("sac", _env(), demos=None, seed=0, hyper={**TINY, "learning_starts": 10, "her": True})
+    model, _ = build(
+        "r2", _env(), demos=_demos(), seed=0, hyper={**TINY, "learning_starts": 10, "her": True, "demo_fraction": 0.0}
+    )
+    assert model.learning_starts == 10  # the demos are finished episodes already

@@ -267,6 +267,27 @@ def _check_observations(method: str, env: Any, recipe: dict[str, Any]) -> None:
         )
 
 
+def _episode_limit(env: Any) -> int | None:
+    """The env's time limit from its Gymnasium spec (None when it has none or it cannot be read)."""
+    spec = getattr(env, "spec", None)
+    if spec is None and callable(getattr(env, "get_attr", None)):  # a VecEnv
+        spec = env.get_attr("spec")[0]
+    limit = getattr(spec, "max_episode_steps", None)
+    return int(limit) if isinstance(limit, int) else None
+
+
+def _check_her_start(env: Any, recipe: dict[str, Any], demos: Any, learning_starts: int) -> None:
+    """SB3's ``HerReplayBuffer`` samples only from finished episodes: without demos (episodes already in
+    the buffer) the first update must come after the first episode can have ended."""
+    limit = _episode_limit(env)
+    if recipe["her"] and demos is None and limit is not None and learning_starts < limit:
+        raise InvalidParameterError(
+            f"`learning_starts`={learning_starts} with her=true and no demonstrations: SB3's HerReplayBuffer "
+            f"samples only from finished episodes, and this env's first episode may run {limit} steps. "
+            f"Set learning_starts >= {limit}, or pass demonstrations (--demos)"
+        )
+
+
 def _check_dict_demos(space: Any, demos: Transitions) -> None:
     obs = demos.observations
     names = tuple(getattr(obs.dtype, "names", None) or ())
@@ -373,7 +394,8 @@ def build(
     Raises:
         InvalidParameterError: an unknown method or `hyper` key, a negative weight, no demos for
             a method that needs them, Dict observations for a method outside :data:`DICT_METHODS`
-            or with ``demo_fraction`` > 0, or ``her`` without Dict observations.
+            or with ``demo_fraction`` > 0, or ``her`` without Dict observations, or ``her`` without
+            demos and ``learning_starts`` under the env's time limit (SB3's HER could not sample).
         SpaceMismatchError: demonstrations whose shapes (or Dict keys) differ from the env's.
     """
     m = _check_method(method)
@@ -388,6 +410,7 @@ def build(
             )
         recipe["demo_fraction"] = 0.0  # r2 without demonstrations: R² on the online successes alone
     _check_observations(m, env, recipe)
+    _check_her_start(env, recipe, demos, sac_kwargs["learning_starts"])
     from r2wrap.baselines import _builders
 
     return _builders.BUILDERS[m](env, demos, own, sac_kwargs, recipe=recipe, seed=seed, tensorboard_log=tensorboard_log)
