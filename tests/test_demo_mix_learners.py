@@ -141,3 +141,35 @@ def test_sail_store_grows_with_its_returns() -> None:
     assert store.buffer_size == 13 and model.replay_buffer.demo_size() == 13
     want = [100 * 0.95 ** (4 - k) for k in range(5)] * 2 + [50 * 0.95 ** (2 - k) for k in range(3)]
     np.testing.assert_allclose(store.returns_base[:, 0], want, rtol=1e-6)
+
+
+def test_rlpd_on_r2_labels_uses_the_r2_buffer_and_its_schedule() -> None:
+    from r2wrap.baselines import RLPD
+    from r2wrap.sb3.demo_mix import R2DemoMixReplayBuffer
+
+    demos = toy_demos(4, 5)
+    small = {**TINY, "n_critics": 3, "gradient_steps": 1}
+    raw, _ = build("rlpd", _env(), demos=demos, seed=0, hyper=small)
+    labelled, _ = build("rlpd", _env(), demos=demos, seed=0, hyper={**small, "r2_labels": True, "bonus": 3.0})
+    assert isinstance(labelled, RLPD) and labelled.target_critics == 2
+    assert isinstance(labelled.replay_buffer, R2DemoMixReplayBuffer)
+    assert not isinstance(raw.replay_buffer, R2DemoMixReplayBuffer)
+    store = labelled.replay_buffer.demo_buffer
+    # R²'s labels on the demos: the last 5 non-final transitions of each 5-step demo get the bonus (3),
+    # the final one R; the raw store keeps the env's 0 / R
+    rewards = store.rewards[: store.size(), 0]
+    assert sorted(set(np.round(rewards, 4).tolist())) == [3.0, 100.0]
+    raw_rewards = raw.replay_buffer.demo_buffer.rewards[:20, 0]
+    assert sorted(set(raw_rewards.tolist())) == [0.0, 100.0]
+    labelled.learn(60)
+
+
+def test_rlpd_refuses_r2_options_without_r2_labels() -> None:
+    from r2wrap.errors import InvalidParameterError
+
+    with pytest.raises(
+        InvalidParameterError, match=r"\['bonus'\] are R²'s options; method 'rlpd' uses them only with r2_labels=true"
+    ):
+        build("rlpd", _env(), demos=toy_demos(4, 5), seed=0, hyper={**TINY, "bonus": 3.0})
+    with pytest.raises(InvalidParameterError, match="`r2_labels` should be true or false. Received 'yes'"):
+        build("rlpd", _env(), demos=toy_demos(4, 5), seed=0, hyper={**TINY, "r2_labels": "yes"})

@@ -187,6 +187,15 @@ def _stir2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[st
     return model, []
 
 
+def _rlpd(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
+    """RLPD on the env's rewards (SAC-Demo's buffer), or with ``r2_labels`` on R²'s (r2's buffer)."""
+    if own.pop("r2_labels"):
+        return _r2_buffer(RLPD)(env, demos, own, kw, **common)
+    for key in ("horizon", "bonus", "success_reward", "mode", "adaptive", "decay"):
+        own.pop(key)
+    return _demo_in_buffer(RLPD)(env, demos, own, kw, **common)
+
+
 BUILDERS: dict[str, Callable[..., Built]] = {
     "sac": _sac,
     "demo": _demo_in_buffer(SACDemo),
@@ -196,6 +205,6 @@ BUILDERS: dict[str, Callable[..., Built]] = {
     "r2": _r2_buffer(SAC),
     "stir2": _stir2,
     "bconly": _own_demo_batch(BCOnly),
-    "rlpd": _demo_in_buffer(RLPD),
+    "rlpd": _rlpd,
     "ibrl": _r2_buffer(IBRL),
 }

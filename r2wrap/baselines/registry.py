@@ -76,7 +76,9 @@ _METHOD_KEYS: dict[str, dict[str, Any]] = {
     "r2": _R2,
     "stir2": {**_R2, **_NSTEP, **_BC, **_SAIL},
     "bconly": {"bc_updates": None, "demo_batch_size": 64},
-    "rlpd": {"target_critics": 2},
+    # r2_labels: RLPD's learner on R²'s labels (the r2 buffer and schedule, R²'s options) instead of the
+    # env's rewards: what R² adds to the recipe a user would otherwise pick.
+    "rlpd": {"target_critics": 2, "r2_labels": False, **_R2},
     # IBRL: R²'s options (its buffer is r2's), and the frozen BC policy's pretraining: bc_updates
     # updates of demo_batch_size demo rows (2000: what gave BC-only .85-1.0 on reach and button-press).
     # lambda_bc: a BC term on the RL actor (demo-mix rows); select_margin: how much the RL proposal must
@@ -144,7 +146,9 @@ def defaults(method: str) -> dict[str, Any]:
         pretraining updates, default 2000, of ``demo_batch_size`` rows, default 64; ``lambda_bc``, default
         0, a BC term on its RL actor over the demo-mix rows; ``select_margin``, default 0, how much the
         RL proposal's value must exceed the BC one's for the RL action to be taken),
-        ``target_critics`` (RLPD: the TD target's min over that many random critics).
+        ``target_critics`` (RLPD: the TD target's min over that many random critics), ``r2_labels``
+        (RLPD on R²'s labels: the ``r2`` buffer and bonus schedule, with R²'s options, instead of the
+        env's rewards; default false).
 
     Example:
         >>> d = defaults("stir2")
@@ -185,6 +189,15 @@ def _validate_hyper(method: str, hyper: dict[str, Any] | None) -> dict[str, Any]
     for key in ("n_steps", "demo_batch_size"):
         if key in h and (isinstance(h[key], bool) or not isinstance(h[key], int) or h[key] < 1):
             raise InvalidParameterError(f"`{key}` should be an integer >= 1. Received {h[key]!r}")
+    if "r2_labels" in h:
+        if not isinstance(h["r2_labels"], bool):
+            raise InvalidParameterError(f"`r2_labels` should be true or false. Received {h['r2_labels']!r}")
+        unused = sorted(k for k in _R2 if k in hyper) if not h["r2_labels"] else []
+        if unused:
+            raise InvalidParameterError(
+                f"{unused} are R²'s options; method {method!r} uses them only with r2_labels=true. "
+                "Pass --set r2_labels=true, or leave them out"
+            )
     if h.get("bc_updates") is not None and (not isinstance(h["bc_updates"], int) or h["bc_updates"] < 1):
         raise InvalidParameterError(f"`bc_updates` should be None or an integer >= 1. Received {h['bc_updates']!r}")
     _validate_recipe(method, h)
