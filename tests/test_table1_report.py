@@ -109,3 +109,16 @@ def test_committed_results_md_has_every_generated_block() -> None:
     text = (ROOT / "benchmarks" / "RESULTS.md").read_text()
     for name in ("glance", "every", "few-demo"):
         assert f"<!-- BEGIN table1_report:{name} -->" in text and f"<!-- END table1_report:{name} -->" in text
+
+
+@pytest.mark.parametrize("name", ["benchmarks/RESULTS.md", "README.md"])
+def test_committed_tables_are_what_the_report_makes_of_the_committed_runs(name: str) -> None:
+    """The generated blocks are regenerated with every results commit (`python benchmarks/table1_report.py`)."""
+    from r2wrap.bench.results import collect_runs
+
+    report = _report()
+    records, _ = collect_runs(report.RESULTS)
+    text = (ROOT / name).read_text()
+    assert report.fill(text, report.blocks(records)) == text, (
+        f"rerun `python benchmarks/table1_report.py`: {name} is stale"
+    )
