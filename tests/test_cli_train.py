@@ -245,3 +245,21 @@ def test_ctrl_c_says_how_to_resume(
     monkeypatch.setattr(stable_baselines3.SAC, "learn", interrupted)
     code, _, err = _train([*TAGGED, "--method", "sac", "--run-dir", str(tmp_path / "run"), *TINY], capsys)
     assert code == 130 and f"r2wrap train --resume {tmp_path / 'run'}" in err
+
+
+def test_curve_records_the_training_episodes_success(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``train_success``: SB3's success over the last 100 training episodes, for every method (here the
+    TaggedEnv's episodes alternate: a success at step 3, then a failure cut at the time limit)."""
+    from r2wrap.testing.envs import TaggedEnv
+
+    run = tmp_path / "run"
+    argv = [*TAGGED, "--method", "sac", "--steps", "200", "--eval-every", "100", "--eval-episodes", "2"]
+    code, _, _ = _train([*argv, "--run-dir", str(run), *TINY], capsys)
+    assert code == 0
+    limit = TaggedEnv(success_at=[3, None]).max_episode_steps
+    ends = np.cumsum([3, limit] * 200)  # the step at which each training episode ends
+    rows = _rows(run / "curve.csv")
+    assert rows[0]["train_success"] == ""  # no training episode has ended at step 0
+    for r in rows[1:]:
+        k = int((ends <= int(r["step"])).sum())
+        assert float(r["train_success"]) == pytest.approx(((k + 1) // 2) / k), r

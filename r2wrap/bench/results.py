@@ -40,7 +40,7 @@ CONVERGE_WINDOW = 3
 #: ... and it must stay within this of where it ends.
 CONVERGE_TOL = 0.05
 _CURVE: tuple[str, ...] = ("step", "success_rate", "successes", "episodes", "ci_low", "ci_high", "mean_return")
-_CURVE += ("mean_length", "bonus", "zeta", "eval_seconds")
+_CURVE += ("mean_length", "bonus", "zeta", "eval_seconds", "train_success")
 #: The columns of ``results.csv`` after the run's own (run, task, method, seed, swept settings...).
 RESULT_COLUMNS: tuple[str, ...] = (*_CURVE, "complete")
 #: Columns that measure time, so differ between two executions of the same runs.

@@ -18,7 +18,10 @@ from r2wrap.errors import InvalidParameterError
 
 __all__ = ["CURVE_COLUMNS", "RunFolder", "atomic_write_text", "default_run_dir"]
 
-#: The columns of ``curve.csv``, in order (``bonus`` and ``zeta`` are empty without R²).
+#: The columns of ``curve.csv``, in order (``bonus`` and ``zeta`` are empty without R²). ``success_rate``
+#: is the deterministic evaluation; ``train_success`` the training episodes' success over the last 100
+#: (SB3's ``ep_success_buffer``, exploration noise included; every method, empty before the first
+#: episode ends and in runs written before it existed).
 CURVE_COLUMNS: tuple[str, ...] = (
     "step",
     "success_rate",
@@ -31,6 +34,7 @@ CURVE_COLUMNS: tuple[str, ...] = (
     "bonus",
     "zeta",
     "eval_seconds",
+    "train_success",
 )
 
 
@@ -72,7 +76,7 @@ class RunFolder:
         >>> run = RunFolder(tempfile.mkdtemp()); run.prepare()
         >>> run.write_curve([{"step": 0, "success_rate": 0.5, "episodes": 2}])
         >>> run.curve_csv.read_text().splitlines()[1]
-        '0,0.5,,2,,,,,,,'
+        '0,0.5,,2,,,,,,,,'
     """
 
     def __init__(self, path: str | Path) -> None:

@@ -313,11 +313,15 @@ def _run(
     all_callbacks: list[Any] = list(method_callbacks)
 
     def extra() -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        done = getattr(model, "ep_success_buffer", None)
+        if done:  # the training episodes' success, the same for every method (ζ is R²'s own count)
+            out["train_success"] = float(sum(done) / len(done))
         schedules = find_schedules(model, method_callbacks)
-        if not schedules:
-            return {}
-        s = next(iter(schedules.values()))
-        return {"bonus": float(s.value), "zeta": float(s.success_rate)}
+        if schedules:
+            s = next(iter(schedules.values()))
+            out.update(bonus=float(s.value), zeta=float(s.success_rate))
+        return out
 
     def on_eval(row: dict[str, Any]) -> None:
         progress.show(row)
