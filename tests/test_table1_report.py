@@ -59,9 +59,18 @@ def test_a_tagged_recipe_keeps_its_own_row_and_gets_no_paper_cell() -> None:
     assert len(rows) == 2
     cells = [c.strip() for c in rows[0].split("|")[1:-1]]
     assert cells[1] == "`r2`" and cells[2].startswith("0.30 ± 0.10 /") and "(n=2)" in cells[2]
-    assert cells[4] == "0.90 / 25k" and cells[5] == "0.40, 0.20" and cells[6] == "never, never"
+    assert cells[4] == "–"  # no training success recorded in these curves
+    assert cells[5] == "0.90 / 25k" and cells[6] == "0.40, 0.20" and cells[7] == "never, never"
     tagged = [c.strip() for c in rows[1].split("|")[1:-1]]
-    assert tagged[1] == "`r2-b5`" and tagged[4] == "–" and tagged[6] == "2.5k / 0.00"
+    assert tagged[1] == "`r2-b5`" and tagged[5] == "–" and tagged[7] == "2.5k / 0.00"
+
+
+def test_training_success_column_takes_train_success_then_zeta() -> None:
+    recs = [_rec("metaworld/reach-v3", "r2", s, [0.0, 0.5]) for s in range(3)]
+    recs[0].curve[-1]["train_success"] = "0.6"
+    recs[1].curve[-1]["zeta"] = "0.2"  # older runs: R²'s ζ only
+    cells = [c.strip() for c in run_table(recs).splitlines()[2].split("|")[1:-1]]
+    assert cells[4] == "0.40 (2)"  # the mean over the 2 seeds that have it
 
 
 def test_rows_follow_the_given_task_and_method_order() -> None:

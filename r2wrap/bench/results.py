@@ -32,6 +32,7 @@ __all__ = [
     "stability",
     "steps_to_threshold",
     "table1",
+    "train_success",
     "write_results_csv",
 ]
 
@@ -372,6 +373,22 @@ def _k(step: float) -> str:
     return f"{step / 1000:.3g}k"
 
 
+def train_success(record: RunRecord) -> float | None:
+    """The training episodes' success at a run's last evaluation: ``curve.csv``'s ``train_success``
+    (every method, runs since it was added), else R²'s ζ (``zeta``), else None.
+
+    Example:
+        >>> train_success(RunRecord("a", "t", "r2", 0, {}, [{"step": "0", "success_rate": "0", "zeta": "0.4"}]))
+        0.4
+    """
+    last = record.curve[-1] if record.curve else {}
+    for key in ("train_success", "zeta"):
+        value = last.get(key)
+        if value not in (None, ""):
+            return float(value)
+    return None
+
+
 def run_table(
     records: Sequence[RunRecord], *, order: Sequence[str] = (), tasks: Sequence[str] = (), level: float = 0.90
 ) -> str:
@@ -379,21 +396,23 @@ def run_table(
 
     Note:
         Columns: final success mean ± std over seeds / mean :func:`iterations_to_converge` (seeds); the
-        mean of the last 3 evaluations; the paper's Table 1 cell (:func:`r2wrap.bench.paper.paper_cell`,
-        plain methods only); each seed's final; and each seed's :func:`stability` (the first step at
-        ``level`` and the largest drop after it). ``*`` marks a row with an unfinished run.
+        mean of the last 3 evaluations; the training episodes' success at the end (:func:`train_success`,
+        mean over the seeds that have it, "–" if none); the paper's Table 1 cell
+        (:func:`r2wrap.bench.paper.paper_cell`, plain methods only); each seed's final; and each seed's
+        :func:`stability` (the first step at ``level`` and the largest drop after it). ``*`` marks a row
+        with an unfinished run.
 
     Example:
         >>> curve = [{"step": str(s), "success_rate": str(v)} for s, v in [(0, 0), (2500, .95), (5000, .8)]]
         >>> print(run_table([RunRecord("a", "metaworld/reach-v3", "r2", 0, {}, curve, True)]).splitlines()[-1])
-        | metaworld/reach-v3 | `r2` | 0.80 / 5k (n=1) | 0.58 | 0.90 / 25k | 0.80 | 2.5k / 0.15 |
+        | metaworld/reach-v3 | `r2` | 0.80 / 5k (n=1) | 0.58 | – | 0.90 / 25k | 0.80 | 2.5k / 0.15 |
     """
     from r2wrap.bench.paper import paper_cell
 
     lines = [
-        "| task | method | final ± std / converge (seeds) | last-3 mean | paper | per-seed final "
+        "| task | method | final ± std / converge (seeds) | last-3 mean | training success | paper | per-seed final "
         f"| per seed: first ≥ {level:.2f} / largest drop after |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for task, rows in _ordered(records, order, tasks).items():
         for label, runs in rows.items():
@@ -403,13 +422,19 @@ def run_table(
             star = "" if all(r.complete for r in runs) else "*"
             last3 = np.mean([np.mean(r.rates[-3:]) for r in runs])
             paper = paper_cell(task, label) if label == runs[0].method else "–"
+            trained = [t for t in (train_success(r) for r in runs) if t is not None]
+            train_txt = (
+                f"{np.mean(trained):.2f}" + (f" ({len(trained)})" if len(trained) < len(runs) else "")
+                if trained
+                else "–"
+            )
             cells = []
             for r in runs:
                 at, drop = stability(r.steps, r.rates, level)
                 cells.append("never" if at is None else f"{_k(at)} / {drop:.2f}")
             lines.append(
                 f"| {task} | `{label}` | {finals.mean():.2f}{spread} / {_k(conv)} (n={len(runs)}){star} | {last3:.2f} "
-                f"| {paper} | {', '.join(f'{f:.2f}' for f in finals)} | {', '.join(cells)} |"
+                f"| {train_txt} | {paper} | {', '.join(f'{f:.2f}' for f in finals)} | {', '.join(cells)} |"
             )
     return "\n".join(lines)
 
