@@ -120,6 +120,21 @@ def test_committed_results_md_has_every_generated_block() -> None:
         assert f"<!-- BEGIN table1_report:{name} -->" in text and f"<!-- END table1_report:{name} -->" in text
 
 
+def _tracked(records: list[RunRecord], root: Path) -> list[RunRecord]:
+    """The runs whose curve.csv git tracks: a grid running in this checkout adds runs that the committed
+    tables cannot know yet (a clean clone, as CI's, has only tracked ones)."""
+    import subprocess
+
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "--", str(root)], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return records
+    tracked = {ROOT / line for line in out.splitlines()}
+    return [r for r in records if root / r.name / "curve.csv" in tracked] if tracked else records
+
+
 @pytest.mark.parametrize("name", ["benchmarks/RESULTS.md", "README.md"])
 def test_committed_tables_are_what_the_report_makes_of_the_committed_runs(name: str) -> None:
     """The generated blocks are regenerated with every results commit (`python benchmarks/table1_report.py`)."""
@@ -127,7 +142,8 @@ def test_committed_tables_are_what_the_report_makes_of_the_committed_runs(name: 
 
     report = _report()
     records, _ = collect_runs(report.RESULTS)
+    records = _tracked(records, report.RESULTS)
     text = (ROOT / name).read_text()
     assert report.fill(text, report.blocks(records)) == text, (
-        f"rerun `python benchmarks/table1_report.py`: {name} is stale"
+        f"rerun `python benchmarks/table1_report.py` and commit it with the runs: {name} is stale"
     )
