@@ -22,6 +22,7 @@ from r2wrap.baselines.bconly import BCOnly  # noqa: E402
 from r2wrap.baselines.demo import SACDemo  # noqa: E402
 from r2wrap.baselines.fd import SACfD  # noqa: E402
 from r2wrap.baselines.ibrl import IBRL  # noqa: E402
+from r2wrap.baselines.registry import R2_KEYS  # noqa: E402
 from r2wrap.baselines.rlpd import RLPD, LayerNormSACPolicy  # noqa: E402
 from r2wrap.baselines.sail import SACSAIL  # noqa: E402
 from r2wrap.baselines.stir2 import STIR2  # noqa: E402
@@ -142,7 +143,7 @@ def _r2_her(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[s
     The callback labels the real transitions before each online success; the demos get R² labels
     once, when written (the bonus the callback starts with), and are registered as HER episodes.
     """
-    r2 = {k: own.pop(k) for k in ("horizon", "bonus", "success_reward", "mode", "adaptive", "decay")}
+    r2 = {k: own.pop(k) for k in R2_KEYS}
     callback = R2Callback(
         horizon=r2["horizon"],
         bonus=r2["bonus"],
@@ -191,7 +192,7 @@ def _rlpd(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str
     """RLPD on the env's rewards (SAC-Demo's buffer), or with ``r2_labels`` on R²'s (r2's buffer)."""
     if own.pop("r2_labels"):
         return _r2_buffer(RLPD)(env, demos, own, kw, **common)
-    for key in ("horizon", "bonus", "success_reward", "mode", "adaptive", "decay"):
+    for key in R2_KEYS:
         own.pop(key)
     return _demo_in_buffer(RLPD)(env, demos, own, kw, **common)
 

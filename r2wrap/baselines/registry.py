@@ -63,6 +63,8 @@ _R2: dict[str, Any] = {
     "adaptive": True,
     "decay": True,
 }
+#: R²'s own keys, for the builders that take them out of a method's options.
+R2_KEYS: tuple[str, ...] = tuple(_R2)
 _NSTEP: dict[str, Any] = {"n_steps": 5, "lambda_n": 1.0}
 _BC: dict[str, Any] = {"lambda_bc": 2.0, "q_filter": False, "demo_batch_size": 64}
 _SAIL: dict[str, Any] = {"sail_alpha": 0.9, "sail_clip": 1.0}

@@ -354,9 +354,7 @@ def _ordered(
 ) -> dict[str, dict[str, list[RunRecord]]]:
     """task -> row label -> runs: the tasks in ``tasks`` (then the others), the methods in ``order`` (then
     the others), each method's plain row before its tagged recipes."""
-    out: dict[str, dict[str, list[RunRecord]]] = {}
-    for r in records:
-        out.setdefault(r.task, {}).setdefault(run_label(r), []).append(r)
+    out = group_records(records)
 
     def key(item: tuple[str, list[RunRecord]]) -> tuple[int, int, str]:
         label, runs = item
