@@ -21,6 +21,13 @@ What differs from ``gym.make("Meta-World/MT1", env_name=...)`` and why:
   Here the Gymnasium ``TimeLimit`` of the registration (see :data:`~r2wrap.tasks.EPISODE_LIMITS`)
   owns truncation, and the Sawyer counter is set out of reach.
 - **Actions** are clipped to [-1, 1] (the Sawyer env clips the arm's but not the gripper's).
+- **Goal-relative features** (``relative_features=True``, off by default): 12 numbers appended to
+  Meta-World's 39, the vectors goal − hand, goal − object and object − hand and their lengths (see
+  :meth:`MetaWorldTask.extend_observations`). A Meta-World task's success is mostly a distance of a
+  few centimetres between two of those points (reach's is from the fingers' centre, 4.5 cm below the
+  observed hand), which a critic otherwise has to work out from absolute positions to the
+  millimetre. The datasets keep the 39 raw numbers; ``r2wrap train`` extends their observations with
+  the same function.
 """
 
 from __future__ import annotations
@@ -39,6 +46,13 @@ from r2wrap.tasks.names import metaworld_name
 __all__ = ["MetaWorldTask"]
 
 Obs = NDArray[np.float32]
+
+# Meta-World v3's observation: [hand xyz, gripper opening, object 1 xyz + quaternion, object 2 xyz +
+# quaternion] for this frame and the previous one (18 + 18), then the goal xyz.
+RAW_DIM = 39
+_HAND, _OBJECT, _GOAL = slice(0, 3), slice(4, 7), slice(36, 39)
+#: How many numbers ``relative_features=True`` appends: three difference vectors and their lengths.
+RELATIVE_DIM = 12
 
 
 class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
@@ -62,11 +76,14 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         num_goals: None (a fresh goal every reset) or N ≥ 1 goals drawn once from the seed.
         goal_seed: None (draw the ``num_goals`` goals from the reset seed) or a seed of their own, so
             that envs with different seeds share the same goals (``num_goals=1``: one fixed goal).
+        relative_features: append the 12 goal-relative features of :meth:`extend_observations`
+            (observations of 51 numbers instead of 39).
         render_mode, camera_name, camera_id, width, height: passed to the Sawyer env.
 
     Raises:
         InvalidParameterError: an unknown task, ``num_goals`` not None nor an integer ≥ 1, or
-            ``goal_seed`` not None nor an integer ≥ 0, or given without ``num_goals``.
+            ``goal_seed`` not None nor an integer ≥ 0, or given without ``num_goals``, or
+            ``relative_features`` not a bool.
         DependencyNotInstalled: Meta-World is not installed.
     """
 
@@ -77,6 +94,7 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         task: str,
         num_goals: int | None = None,
         goal_seed: int | None = None,
+        relative_features: bool = False,
         render_mode: str | None = None,
         camera_name: str | None = None,
         camera_id: int | None = None,
@@ -93,6 +111,8 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
                 raise InvalidParameterError(
                     f"`goal_seed` ({goal_seed}) needs `num_goals`: with num_goals=None every reset draws a fresh goal"
                 )
+        if not isinstance(relative_features, bool):
+            raise InvalidParameterError(f"`relative_features` should be true or false. Received {relative_features!r}")
         env_dict = require("metaworld.env_dict")
         sawyer = env_dict.ALL_V3_ENVIRONMENTS[name](
             render_mode=render_mode, camera_name=camera_name, camera_id=camera_id, width=width, height=height
@@ -107,13 +127,52 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         self.task = f"metaworld/{name}"
         self.num_goals = num_goals
         self.goal_seed = goal_seed
+        self.relative_features = relative_features
         self.render_mode = render_mode
         space = sawyer.sawyer_observation_space
-        self.observation_space = gym.spaces.Box(
-            space.low.astype(np.float32), space.high.astype(np.float32), dtype=np.float32
-        )
+        low, high = space.low.astype(np.float32), space.high.astype(np.float32)
+        if relative_features:
+            low = np.concatenate([low, np.full(RELATIVE_DIM, -np.inf, np.float32)])
+            high = np.concatenate([high, np.full(RELATIVE_DIM, np.inf, np.float32)])
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self._goals: list[NDArray[np.float64]] | None = None
+
+    def extend_observations(self, raw: NDArray[np.floating]) -> Obs:
+        """This env's observations from raw Meta-World ones (the datasets' form), one or a batch.
+
+        With ``relative_features=False`` the raw observations, as float32. With it, 12 numbers are
+        appended to each: goal − hand, goal − object, object − hand (3 each) and the lengths of the
+        three, computed in float64 from the float32 raw positions (what a dataset stores, so an
+        episode's steps and its dataset give the same numbers) and stored as float32.
+
+        Example:
+            >>> raw = np.zeros((2, 39), np.float32)
+            >>> raw[:, 0:3], raw[:, 36:39] = [0.1, 0.8, 0.1], [0.1, 0.8, 0.2]  # hand, goal
+            >>> env = MetaWorldTask("reach-v3", relative_features=True)
+            >>> ext = env.extend_observations(raw)
+            >>> ext.shape, ext[0, 39:42].round(3).tolist(), float(ext[0, 48].round(3))
+            ((2, 51), [0.0, 0.0, 0.1], 0.1)
+            >>> env.extend_observations(ext)  # doctest: +ELLIPSIS
+            Traceback (most recent call last):
+            ...
+            r2wrap.errors.InvalidParameterError: raw Meta-World observations have 39 numbers (the last axis). ...
+
+        Raises:
+            InvalidParameterError: the last axis is not 39 long.
+        """
+        raw = np.asarray(raw)
+        if raw.ndim == 0 or raw.shape[-1] != RAW_DIM:
+            raise InvalidParameterError(
+                f"raw Meta-World observations have {RAW_DIM} numbers (the last axis). Received shape {raw.shape}"
+            )
+        if not self.relative_features:
+            return raw.astype(np.float32)
+        x = raw.astype(np.float32).astype(np.float64)  # from the stored float32 numbers, as a dataset's
+        hand, obj, goal = x[..., _HAND], x[..., _OBJECT], x[..., _GOAL]
+        diffs = [goal - hand, goal - obj, obj - hand]
+        norms = [np.linalg.norm(d, axis=-1, keepdims=True) for d in diffs]
+        return np.concatenate([x, *diffs, *norms], axis=-1).astype(np.float32)
 
     def seed(self, seed: int | None = None) -> None:
         """Seed the goal stream without resetting: the next ``reset()`` acts as ``reset(seed=seed)``."""
@@ -144,13 +203,13 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
             self.sawyer._last_rand_vec = self._goals[int(self.np_random.integers(len(self._goals)))]
             self.sawyer._freeze_rand_vec = True
         obs, info = self.sawyer.reset()
-        return obs.astype(np.float32), dict(info)
+        return self.extend_observations(obs), dict(info)
 
     def step(self, action: NDArray[np.float32]) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         """Step the Sawyer env with the action clipped to [-1, 1]; it never terminates or truncates itself."""
         act = np.clip(np.asarray(action, dtype=np.float64).reshape(4), -1.0, 1.0)
         obs, reward, terminated, truncated, info = self.sawyer.step(act)
-        return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), dict(info)
+        return self.extend_observations(obs), float(reward), bool(terminated), bool(truncated), dict(info)
 
     def render(self) -> Any:
         """Render with the Sawyer env's renderer (``render_mode`` set at construction)."""

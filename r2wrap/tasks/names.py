@@ -145,7 +145,16 @@ METAWORLD = Suite(
     limits=EPISODE_LIMITS,
     gym_prefix="r2wrap/MetaWorld-",
     entry_point="r2wrap.tasks.metaworld_env:MetaWorldTask",
-    env_options=("num_goals", "goal_seed", "render_mode", "camera_name", "camera_id", "width", "height"),
+    env_options=(
+        "num_goals",
+        "goal_seed",
+        "relative_features",
+        "render_mode",
+        "camera_name",
+        "camera_id",
+        "width",
+        "height",
+    ),
     bare_names=True,
     requirement="metaworld",
 )

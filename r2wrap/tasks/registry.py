@@ -156,7 +156,8 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> gym.Env[Any,
         task: a name of :data:`TASKS` (``"metaworld/reach-v3"``; ``"reach-v3"`` works too).
         seed: seeds the goals, object positions and ``action_space`` (None: fresh entropy).
         **options: for the env: ``max_episode_steps`` and the suite's options (Meta-World:
-            ``num_goals``, ``render_mode``, ``camera_name``, ``camera_id``, ``width``, ``height``;
+            ``num_goals``, ``goal_seed``, ``relative_features``, ``render_mode``, ``camera_name``,
+            ``camera_id``, ``width``, ``height``;
             PyBullet: ``render_mode``, ``width``, ``height``); for the wrapper: ``success_reward``
             (R, default 100), ``terminate_on_success``, ``keep_env_reward``, ``horizon``, ``bonus``,
             ``gamma``, ``schedule``, ``mode``.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import platform
 import shutil
@@ -146,6 +147,42 @@ def _load_demos(dataset_id: str | None, episodes: int | None = None) -> Any:
     return datasets.to_transitions(dataset, bonus=0)
 
 
+def fit_demos(demos: Any, env: Any) -> Any:
+    """The demos with observations in ``env``'s form.
+
+    Note:
+        Datasets store an env's raw observations. An env whose observations extend the raw ones (a
+        Meta-World task with ``relative_features=True``) says how through ``extend_observations``
+        on its unwrapped env; demos whose observation shape already matches are kept as they are.
+
+    Raises:
+        InvalidParameterError: the demos' observations fit neither the env's space nor its
+            ``extend_observations``.
+    """
+    space = getattr(env, "observation_space", None)
+    shape = getattr(space, "shape", None)
+    if demos is None or not isinstance(demos.observations, np.ndarray) or demos.observations.shape[1:] == shape:
+        return demos  # Dict observations (Fetch) are never extended
+    extend = getattr(env.unwrapped, "extend_observations", None)
+    if extend is None:
+        raise InvalidParameterError(
+            f"the demos' observations have shape {demos.observations.shape[1:]}, the env's {shape}"
+        )
+    got = demos.observations.shape[1:]
+    try:
+        fitted = dataclasses.replace(
+            demos, observations=extend(demos.observations), next_observations=extend(demos.next_observations)
+        )
+    except InvalidParameterError as err:
+        raise InvalidParameterError(f"the demos' observations have shape {got}, the env's {shape}: {err}") from err
+    if fitted.observations.shape[1:] != shape:
+        raise InvalidParameterError(
+            f"the demos' observations have shape {got}; extended, {fitted.observations.shape[1:]}, "
+            f"not the env's {shape}"
+        )
+    return fitted
+
+
 def _buffer_bytes(model: Any) -> int:
     buf = getattr(model, "replay_buffer", None)
     if buf is None:
@@ -287,8 +324,8 @@ def _run(
     checkpoint: Path | None,
     echo: Callable[[str], None],
 ) -> TrainResult:
-    demos = _load_demos(cfg.demos, cfg.demo_episodes)
     env = ResetSnapshot(make(cfg.seed))
+    demos = fit_demos(_load_demos(cfg.demos, cfg.demo_episodes), env)
     model, method_callbacks = reg.build(
         cfg.method, env, demos=demos, seed=cfg.seed, hyper=dict(cfg.hyper), tensorboard_log=str(run.tensorboard)
     )
