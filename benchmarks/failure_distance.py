@@ -8,7 +8,11 @@ one update past the grid's last evaluation, so its success can differ from ``cur
 few episodes. For the failed episodes the table gives the median distance at the first step, the closest
 approach and the distance at the end, and how many came within twice the success radius (reach-v3:
 success at 0.05 m): a *near miss*, as in STIR²'s dip (``benchmarks/dip_diagnosis.py``), against a
-policy that never approaches.
+policy that never approaches. At the closest approach of each failed episode it also reads where the
+fingers' centre is against the goal (``tcp_center − _target_pos``, the two points the distance is
+measured between): the share of failures with the fingers below the goal, and the median vertical and
+horizontal offsets. On reach the observation's hand position is the hand body, 4.5 cm above the
+fingers' centre, so a policy that brings the observed hand to the goal from below has 5 mm to spare.
 
     python benchmarks/failure_distance.py --task reach-v3 --rows r2,rlpd,stir2,fd,sail --seeds 0,1,2
 
@@ -48,25 +52,30 @@ def measure(task: str, row: str, seed: int, episodes: int) -> dict[str, float] |
     report = {k: hyper.get(k) for k in ("gamma", "horizon")}
     make = env_maker(options["task"], options.get("env_options") or None, report)
     env = make(seed + EVAL_SEED_OFFSET if eval_seed is None else int(eval_seed))
-    ok, first, closest, last = [], [], [], []
+    sawyer = env.unwrapped.sawyer
+    ok, first, closest, last, offset = [], [], [], [], []
     for _ in range(episodes):
         obs, _ = env.reset()
-        dist = []
+        dist, off = [], []
         while True:
             action, _ = model.predict(obs, deterministic=True)
             obs, _, terminated, truncated, info = env.step(action)
             dist.append(float(info["obj_to_target"]))
+            off.append(np.array(sawyer.tcp_center - sawyer._target_pos))  # the points obj_to_target joins
             if terminated or truncated:
                 break
         ok.append(bool(terminated))
         first.append(dist[0])
         closest.append(min(dist))
         last.append(dist[-1])
+        offset.append(off[int(np.argmin(dist))])
     failed = ~np.array(ok)
     near = np.array(closest)[failed] <= 2 * RADIUS[task]
 
-    def med(values: list[float]) -> float:
+    def med(values: list[float] | np.ndarray) -> float:
         return float(np.median(np.array(values)[failed])) if failed.any() else float("nan")
+
+    off = np.array(offset)
 
     return {
         "success": float(np.mean(ok)),
@@ -75,6 +84,9 @@ def measure(task: str, row: str, seed: int, episodes: int) -> dict[str, float] |
         "closest": med(closest),
         "end": med(last),
         "near": int(near.sum()),
+        "below": int((off[failed, 2] < 0).sum()),
+        "dz": med(off[:, 2]),
+        "dxy": med(np.hypot(off[:, 0], off[:, 1])),
     }
 
 
@@ -92,10 +104,12 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Final model of each run, deterministic policy, the grid's {args.episodes} evaluation episodes. Distances "
         f"(m) are Meta-World's `obj_to_target`, medians over the failed episodes; near miss: the closest "
-        f"approach within {2 * radius:.2f} m (twice the success radius).",
+        f"approach within {2 * radius:.2f} m (twice the success radius). At the closest approach: how many "
+        f"failures have the fingers' centre below the goal, and the median vertical (dz, negative: below) "
+        f"and horizontal (dxy) offset of the fingers' centre from the goal.",
         "",
-        "| row | seed | success | failed | start | closest | end | near misses |",
-        "|---|---|---|---|---|---|---|---|",
+        "| row | seed | success | failed | start | closest | end | near misses | fingers below goal | dz | dxy |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     missing = []
     for row in args.rows.split(","):
@@ -106,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             lines.append(
                 f"| `{row}` | {seed} | {m['success']:.2f} | {m['failed']} | {m['start']:.3f} | {m['closest']:.3f} "
-                f"| {m['end']:.3f} | {m['near']} of {m['failed']} |"
+                f"| {m['end']:.3f} | {m['near']} of {m['failed']} | {m['below']} of {m['failed']} "
+                f"| {m['dz']:+.3f} | {m['dxy']:.3f} |"
             )
             print(lines[-1], flush=True)
     if missing:

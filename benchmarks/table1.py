@@ -18,7 +18,8 @@ The paper's budgets (Table 1 of Bujalance & Moutarde 2023, the largest "iteratio
 each Meta-World row): reach 25k, button-press 25k, drawer-close 15k, sweep-into 50k steps. The RLBench
 rows run as the PyBullet tasks (``pybullet-reach-target-v0`` ...) at 15k steps, less than the paper's
 70k–300k: see ``PYBULLET_BUDGETS`` for why.
-``--env-option num_goals=1 --env-option goal_seed=0 --tag -fixedgoal`` runs the fixed-goal form.
+``--env-option num_goals=1 --env-option goal_seed=0 --tag=-fixedgoal`` runs the fixed-goal form;
+``--expert-version 1 --tag=-v1`` trains on reach-v3's fingers-aimed demos (``expert-v1``).
 ``benchmarks/table1_report.py`` writes the table.
 """
 
@@ -66,9 +67,10 @@ def env_id(task: str) -> str:
     return f"metaworld/{task}"
 
 
-def demos_id(task: str) -> str:
-    """The task's shipped 100-episode expert dataset."""
-    return f"r2wrap/{task}/expert-v0" if task.startswith("pybullet-") else f"r2wrap/metaworld-{task}/expert-v0"
+def demos_id(task: str, version: int = 0) -> str:
+    """The task's shipped 100-episode expert dataset (``version``: which expert, 0 the suite's own)."""
+    name = task if task.startswith("pybullet-") else f"metaworld-{task}"
+    return f"r2wrap/{name}/expert-v{version}"
 
 
 def result_dir(task: str, method: str, seed: int, tag: str = "") -> Path:
@@ -111,7 +113,7 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
         cmd += ["--run-dir", str(run_dir), "--eval-every", "2500", "--eval-episodes", "50"]
         cmd += ["--checkpoint-every", "2500"]
         if method != "sac":
-            cmd += ["--demos", demos_id(task)]
+            cmd += ["--demos", demos_id(task, args.expert_version)]
         for s in args.sets:
             cmd += ["--set", s]
         for o in args.env_options:
@@ -132,6 +134,7 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
         (dest / name).write_text(text)
     (dest / "source.txt").write_text(
         f"{source_commit(args.source)}\nsets: {args.sets}\nenv options: {args.env_options}\n"
+        + (f"demos: {demos_id(task, args.expert_version)}\n" if args.expert_version else "")
     )
     print(f"done {task} {method} seed {seed} in {time.time() - t0:.0f} s -> {dest.relative_to(ROOT)}", flush=True)
     return True
@@ -150,10 +153,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--source", type=Path, default=ROOT, help="the checkout whose r2wrap runs (default: this one)")
     p.add_argument("--set", dest="sets", action="append", default=[], help="a setting for every run (KEY=VALUE)")
+    p.add_argument(
+        "--expert-version",
+        type=int,
+        default=0,
+        help="the demos' expert version (1: reach-v3's fingers-aimed expert, r2wrap/metaworld-reach-v3/expert-v1); "
+        "give it a --tag",
+    )
     p.add_argument("--env-option", dest="env_options", action="append", default=[], help="an env option (KEY=VALUE)")
     p.add_argument("--tag", default="", help="a suffix for the method's folder name when --set changes the recipe")
     p.add_argument("--list", action="store_true", help="print done / queued runs and exit")
     args = p.parse_args(argv)
+    if args.expert_version and not args.tag:
+        p.error("--expert-version needs a --tag: its runs must not land in the shipped demos' folders")
     tasks = [t for t in args.tasks.split(",") if t]
     methods = [m for m in args.methods.split(",") if m]
     seeds = [int(s) for s in args.seeds.split(",") if s]

@@ -17,7 +17,7 @@ import tempfile
 import warnings
 from pathlib import Path
 
-from r2wrap.datasets import SHIPPED, build_dataset, parse_dataset_id
+from r2wrap.datasets import SHIPPED, build_dataset, dataset_version, parse_dataset_id
 from r2wrap.datasets.digest import file_sha256, read_checksums, write_checksums
 
 #: The Minari root of the shipped datasets (a subfolder: see r2wrap/datasets/location.py for why).
@@ -32,7 +32,9 @@ def selected(suite: str | None) -> list[str]:
 def build(root: Path, ids: list[str], episodes: int, seed: int) -> None:
     for ds_id in ids:
         task, noise = parse_dataset_id(ds_id)
-        build_dataset(task, episodes=episodes, seed=seed, noise=noise, out=root, overwrite=True)
+        build_dataset(
+            task, episodes=episodes, seed=seed, noise=noise, version=dataset_version(ds_id), out=root, overwrite=True
+        )
 
 
 def check(ids: list[str], episodes: int, seed: int) -> int:

@@ -18,7 +18,7 @@ from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.names import metaworld_name
 from r2wrap.tasks.registry import resolve_task
 
-__all__ = ["FACTORIES", "Expert", "for_task"]
+__all__ = ["EXPERT_VERSIONS", "FACTORIES", "Expert", "FingersReachPolicy", "for_task"]
 
 #: The expert of each suite, ``"module:callable"`` built as ``callable(task, noise=, seed=)`` and
 #: imported on first use. The ``robotics/`` suite's goes after ``pybullet``.
@@ -27,6 +27,42 @@ FACTORIES: dict[str, str] = {
     "pybullet": "r2wrap.tasks.pybullet.experts:WaypointExpert",
     "robotics": "r2wrap.tasks.robotics_experts:FetchExpert",
 }
+
+#: The expert versions beyond 0 (the suite's own expert), by task: version -> what differs. A
+#: dataset's id carries its version (``.../expert-v1``).
+EXPERT_VERSIONS: dict[str, dict[int, str]] = {
+    "metaworld/reach-v3": {
+        1: "r2wrap.experts.FingersReachPolicy: the fingers' centre, not the hand, is driven to the goal",
+    },
+}
+
+#: Where Meta-World's reach success is measured (``tcp_center``, the fingers' centre) against the
+#: hand position the observation holds: 4.5 cm below it (the gripper's orientation is fixed).
+FINGERS_BELOW_HAND = np.array([0.0, 0.0, -0.045])
+
+
+class FingersReachPolicy:
+    """Meta-World's reach-v3 policy with the fingers' centre, not the hand, driven to the goal.
+
+    Note:
+        Meta-World's ``SawyerReachV3Policy`` moves the observed hand to the goal
+        (``5 · (goal − hand)``, clipped). Success is measured from the fingers' centre, 4.5 cm
+        below the hand, within 5 cm of the goal, so that policy's resting point lies 5 mm inside the
+        edge of the success sphere: an imitating policy that comes from below and falls short by
+        5 mm in height stops just outside, as every near miss of ``benchmarks/failure_distance.py``
+        does. This one aims the hand 4.5 cm above the goal, the sphere's centre, with the same gain.
+
+    Example:
+        >>> obs = np.zeros(39); obs[0:3] = [0.0, 0.6, 0.2]; obs[36:39] = [0.0, 0.6, 0.1]
+        >>> FingersReachPolicy().get_action(obs).round(3).tolist()  # down 5.5 cm, times the gain 5
+        [0.0, 0.0, -0.275, 0.0]
+    """
+
+    def get_action(self, obs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The action for one raw observation (39,): hand delta (3) and a zero grab effort."""
+        hand, goal = np.asarray(obs[0:3], np.float64), np.asarray(obs[36:39], np.float64)
+        delta = np.clip(5.0 * (goal - FINGERS_BELOW_HAND - hand), -1.0, 1.0)
+        return np.concatenate([delta, [0.0]])
 
 
 class Expert:
@@ -41,15 +77,21 @@ class Expert:
         task: a task name (``"metaworld/reach-v3"``).
         noise: standard deviation of the Gaussian noise added to each action dim (≥ 0).
         seed: seed of the noise (None: fresh entropy).
+        version: 0, Meta-World's scripted policy; a version of :data:`EXPERT_VERSIONS` (reach-v3's 1:
+            :class:`FingersReachPolicy`).
+
+    Raises:
+        InvalidParameterError: a negative noise, or a version the task does not have.
     """
 
-    def __init__(self, task: str, noise: float = 0.0, seed: int | None = None) -> None:
+    def __init__(self, task: str, noise: float = 0.0, seed: int | None = None, version: int = 0) -> None:
         name = metaworld_name(task)
         if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
             raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
+        _check_version(f"metaworld/{name}", version)
         policies = require("metaworld.policies")
-        self.task, self.noise = f"metaworld/{name}", float(noise)
-        self.policy: Any = policies.ENV_POLICY_MAP[name]()
+        self.task, self.noise, self.version = f"metaworld/{name}", float(noise), int(version)
+        self.policy: Any = FingersReachPolicy() if version == 1 else policies.ENV_POLICY_MAP[name]()
         self.rng = np.random.default_rng(seed)
 
     def __call__(self, obs: ArrayLike) -> NDArray[np.float32]:
@@ -60,10 +102,19 @@ class Expert:
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
     def __repr__(self) -> str:
-        return f"Expert({self.task!r}, noise={self.noise})"
+        version = f", version={self.version}" if self.version else ""
+        return f"Expert({self.task!r}, noise={self.noise}{version})"
 
 
-def for_task(task: str, noise: float = 0.0, seed: int | None = None) -> Callable[[ArrayLike], NDArray[np.float32]]:
+def _check_version(task: str, version: object) -> None:
+    valid = [0, *EXPERT_VERSIONS.get(task, {})]
+    if isinstance(version, bool) or not isinstance(version, int) or version not in valid:
+        raise InvalidParameterError(f"{task} has no expert version {version!r}; valid: {', '.join(map(str, valid))}")
+
+
+def for_task(
+    task: str, noise: float = 0.0, seed: int | None = None, version: int = 0
+) -> Callable[[ArrayLike], NDArray[np.float32]]:
     """The scripted expert of a task, as a function ``obs -> action``.
 
     Note:
@@ -88,12 +139,15 @@ def for_task(task: str, noise: float = 0.0, seed: int | None = None) -> Callable
         task: a task name of :data:`r2wrap.tasks.TASKS`.
         noise: standard deviation of Gaussian action noise (0: the scripted policy as is).
         seed: seed of the noise.
+        version: 0 (the suite's expert) or one of the task's :data:`EXPERT_VERSIONS`.
 
     Raises:
-        InvalidParameterError: an unknown task or a negative noise.
+        InvalidParameterError: an unknown task, a negative noise or a version the task does not have.
         DependencyNotInstalled: the suite's simulator is not installed.
     """
     name = resolve_task(task)
+    _check_version(name, version)
     module, _, attr = FACTORIES[name.split("/", 1)[0]].partition(":")
     factory = getattr(importlib.import_module(module), attr)
-    return factory(name, noise=noise, seed=seed)  # type: ignore[no-any-return]
+    extra = {"version": version} if version else {}
+    return factory(name, noise=noise, seed=seed, **extra)  # type: ignore[no-any-return]

@@ -18,6 +18,7 @@ from r2wrap.datasets import (
     build_dataset,
     check_spaces,
     dataset_id,
+    dataset_version,
     load,
     parse_dataset_id,
     to_transitions,
@@ -255,7 +256,8 @@ def test_verify_catches_false_success_claim(r2_minari_path: Path) -> None:
 
 def test_shipped_files_are_small() -> None:
     sizes = [p.stat().st_size for p in REPO_DATASETS.rglob("*") if p.is_file()]
-    # eight datasets: four Meta-World (12.7 MB) and four PyBullet (9.6 MB, mostly HDF5 index for 100 episodes)
+    # nine datasets: five Meta-World (reach twice: expert-v0 and -v1) and four PyBullet (9.6 MB, mostly
+    # HDF5 index for 100 episodes)
     assert max(sizes) < 20e6 and sum(sizes) < 30e6
     sums = (REPO_DATASETS / "SHA256SUMS").read_text().splitlines()
     assert len(sums) == 2 * len(SHIPPED)
@@ -266,7 +268,7 @@ def _rebuild_matches_shipped(ds_id: str, root: Path) -> None:
     from r2wrap.datasets.digest import file_sha256, read_checksums
 
     task, noise = parse_dataset_id(ds_id)
-    build_dataset(task, episodes=100, seed=0, noise=noise, out=root, progress=False)
+    build_dataset(task, episodes=100, seed=0, noise=noise, version=dataset_version(ds_id), out=root, progress=False)
     sums = read_checksums(REPO_DATASETS)
     for name in ("main_data.hdf5", "metadata.json"):
         rel = f"{ds_id}/data/{name}"
@@ -277,8 +279,12 @@ def test_rebuild_reproduces_shipped_reach_byte_for_byte(tmp_path: Path) -> None:
     _rebuild_matches_shipped(REACH, tmp_path)
 
 
+def test_rebuild_reproduces_the_fingers_aimed_reach_dataset_byte_for_byte(tmp_path: Path) -> None:
+    _rebuild_matches_shipped("r2wrap/metaworld-reach-v3/expert-v1", tmp_path)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("ds_id", SHIPPED[1:])
+@pytest.mark.parametrize("ds_id", SHIPPED[2:])
 def test_rebuild_reproduces_every_shipped_dataset(tmp_path: Path, ds_id: str) -> None:
     _rebuild_matches_shipped(ds_id, tmp_path)
 

@@ -22,6 +22,7 @@ def _build(args: argparse.Namespace) -> int:
         episodes=args.episodes,
         seed=args.seed,
         noise=args.noise,
+        version=args.expert_version,
         out=args.out,
         keep_failed=args.keep_failed,
         overwrite=args.force,
@@ -109,6 +110,12 @@ def add_parser(subparsers: Any) -> None:
     build.add_argument("--episodes", type=int, default=100, help="episodes in the dataset (default 100)")
     build.add_argument("--seed", type=int, default=0, help="seed of the build (default 0)")
     build.add_argument("--noise", type=float, default=0.0, help="std of Gaussian action noise (default 0)")
+    build.add_argument(
+        "--expert-version",
+        type=int,
+        default=0,
+        help="which expert records, the id's version (default 0, the suite's; reach-v3 has 1, the fingers-aimed one)",
+    )
     build.add_argument(
         "--out", default=None, help="datasets root (default: $MINARI_DATASETS_PATH, else ~/.minari/datasets)"
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from r2wrap.datasets.build import build_dataset
 from r2wrap.datasets.convert import episode_success, to_transitions
-from r2wrap.datasets.ids import SHIPPED, dataset_id, parse_dataset_id
+from r2wrap.datasets.ids import SHIPPED, dataset_id, dataset_version, parse_dataset_id
 from r2wrap.datasets.load import CorruptDatasetError, iter_episodes, load
 from r2wrap.datasets.location import list_dataset_ids, search_roots
 from r2wrap.datasets.spaces import check_spaces
@@ -21,6 +21,7 @@ __all__ = [
     "build_dataset",
     "check_spaces",
     "dataset_id",
+    "dataset_version",
     "episode_success",
     "iter_episodes",
     "list_dataset_ids",

@@ -165,6 +165,7 @@ def build_dataset(
     seed: int = 0,
     noise: float = 0.0,
     *,
+    version: int = 0,
     out: str | os.PathLike[str] | None = None,
     keep_failed: bool = False,
     max_attempts: int | None = None,
@@ -193,6 +194,8 @@ def build_dataset(
         episodes: how many episodes the dataset holds.
         seed: the seed of the whole build.
         noise: standard deviation of Gaussian action noise (also in the id: ``expert-noise0p1-v0``).
+        version: which expert records (also in the id: ``expert-v1``): 0, the suite's; reach-v3's 1,
+            :class:`r2wrap.experts.FingersReachPolicy` (``r2wrap.experts.EXPERT_VERSIONS``).
         out: the datasets root to write under (default: ``MINARI_DATASETS_PATH`` or ``~/.minari/datasets``).
         keep_failed: keep failed episodes too (then ``episodes`` counts attempts).
         max_attempts: give up after this many attempts (default ``10 * episodes``).
@@ -210,14 +213,14 @@ def build_dataset(
     tqdm = require("tqdm")
     name = resolve_task(task)
     _validate(episodes, seed, max_attempts)
-    ds_id = dataset_id(name, noise)
-    root = Path(out) if out is not None else _default_root()
+    expert: Any = for_task(name, noise=noise, version=version)  # refuses a version the task lacks
+    ds_id = dataset_id(name, noise, version)
+    root = Path(out).resolve() if out is not None else _default_root()  # Minari changes directory
     target = root / ds_id
     if target.exists() and not overwrite:
         raise InvalidParameterError(f"{target} already exists; pass overwrite=True (--force) to rebuild it")
     limit = max_attempts if max_attempts is not None else 10 * episodes
     env = make_env(name)
-    expert: Any = for_task(name, noise=noise)
     kept: list[RecordedEpisode] = []
     attempts = successes = 0
     bar = tqdm.tqdm(total=episodes, desc=f"{ds_id}", unit="ep", disable=not progress)
@@ -250,6 +253,7 @@ def build_dataset(
         kept,
         seed=seed,
         noise=noise,
+        version=version,
         attempts=attempts,
         successes=successes,
         keep_failed=keep_failed,
@@ -301,6 +305,7 @@ def _write(minari: Any, ds_id: str, root: Path, env: Any, kept: list[RecordedEpi
                 "only_successful": not facts["keep_failed"],
                 "info_keys": list(INFO_KEYS),
                 "content_sha256": content_digest(kept),
+                **({"expert_version": int(facts["version"])} if facts.get("version") else {}),
             }
         )
     return dataset
@@ -322,6 +327,10 @@ def _provenance(task: str, env: Any, n: int, facts: dict[str, Any]) -> tuple[str
             f"goal resampled every episode), recorded from Meta-World's scripted policy{noise_txt}, actions "
             f"clipped to [-1, 1]. {kept_txt}"
         )
+        if facts.get("version"):
+            policy = type(Expert(task, version=facts["version"]).policy)
+            description = description.replace("Meta-World's scripted policy", f"r2wrap's {policy.__name__}")
+            return description, f"{policy.__module__}.{policy.__qualname__}"
         return description, f"metaworld.policies.{type(env_expert_policy(task)).__name__}"
     expert = for_task(task)
     plan = getattr(expert, "plan", expert)

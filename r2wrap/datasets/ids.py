@@ -8,11 +8,12 @@ import re
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.registry import resolve_task
 
-__all__ = ["SHIPPED", "dataset_id", "parse_dataset_id"]
+__all__ = ["SHIPPED", "dataset_id", "dataset_version", "parse_dataset_id"]
 
 #: The datasets committed in the repository's ``datasets/`` folder (100 episodes each, seed 0).
 SHIPPED: tuple[str, ...] = (
     "r2wrap/metaworld-reach-v3/expert-v0",
+    "r2wrap/metaworld-reach-v3/expert-v1",
     "r2wrap/metaworld-button-press-v3/expert-v0",
     "r2wrap/metaworld-drawer-close-v3/expert-v0",
     "r2wrap/metaworld-sweep-into-v3/expert-v0",
@@ -57,6 +58,16 @@ def dataset_id(task: str, noise: float = 0.0, version: int = 0) -> str:
     return f"r2wrap/{suite}-{name}/expert{tag}-v{int(version)}"
 
 
+def _match(dataset_id: str) -> re.Match[str]:
+    match = _ID_RE.fullmatch(str(dataset_id))
+    if match is None:
+        raise InvalidParameterError(
+            f"{dataset_id!r} is not an r2wrap dataset id (r2wrap/<suite>-<task>/expert[-noise<σ>]-v<version>); "
+            f"shipped: {', '.join(SHIPPED)}"
+        )
+    return match
+
+
 def parse_dataset_id(dataset_id: str) -> tuple[str, float]:
     """The task and noise of an r2wrap dataset id.
 
@@ -69,12 +80,20 @@ def parse_dataset_id(dataset_id: str) -> tuple[str, float]:
     Raises:
         InvalidParameterError: not an r2wrap dataset id.
     """
-    match = _ID_RE.fullmatch(str(dataset_id))
-    if match is None:
-        raise InvalidParameterError(
-            f"{dataset_id!r} is not an r2wrap dataset id (r2wrap/<suite>-<task>/expert[-noise<σ>]-v0); "
-            f"shipped: {', '.join(SHIPPED)}"
-        )
+    match = _match(dataset_id)
     task = resolve_task(f"{match['suite']}/{match['task']}")
     noise = float(match["noise"].replace("p", ".")) if match["noise"] else 0.0
     return task, noise
+
+
+def dataset_version(dataset_id: str) -> int:
+    """The version of an r2wrap dataset id: which expert recorded it (see ``r2wrap.experts.EXPERT_VERSIONS``).
+
+    Example:
+        >>> dataset_version("r2wrap/metaworld-reach-v3/expert-v1")
+        1
+
+    Raises:
+        InvalidParameterError: not an r2wrap dataset id.
+    """
+    return int(_match(dataset_id)["version"])
