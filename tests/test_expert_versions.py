@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -10,23 +14,17 @@ pytest.importorskip("metaworld")
 from r2wrap.datasets import build_dataset, dataset_id, dataset_version, load
 from r2wrap.errors import InvalidParameterError
 from r2wrap.experts import EXPERT_VERSIONS, Expert, FingersReachPolicy, for_task
-from r2wrap.tasks import make_env
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def _success(expert, z_bias: float, episodes: int = 20) -> float:  # type: ignore[no-untyped-def]
-    """The expert's success with a constant bias added to its vertical action, as a learnt policy's error."""
-    env = make_env("reach-v3", seed=1_000_000)
-    wins = 0
-    for _ in range(episodes):
-        obs, _ = env.reset()
-        while True:
-            action = expert(obs).astype(np.float64)
-            action[2] += z_bias
-            obs, _, terminated, truncated, _ = env.step(np.clip(action, -1, 1).astype(np.float32))
-            if terminated or truncated:
-                break
-        wins += bool(terminated)
-    return wins / episodes
+def _margin() -> Any:
+    """benchmarks/expert_margin.py, whose ``measure`` the README's figures come from."""
+    spec = importlib.util.spec_from_file_location("expert_margin", ROOT / "benchmarks" / "expert_margin.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def test_the_fingers_aimed_expert_is_metaworlds_reach_policy_aimed_4_5_cm_higher() -> None:
@@ -44,11 +42,14 @@ def test_a_small_vertical_bias_breaks_metaworlds_reach_expert_and_not_the_finger
     # Meta-World's policy rests with the hand at the goal: the fingers' centre, 4.5 cm lower, is 5 mm
     # inside the 5 cm success sphere. A bias of 5 % of the action range leaves it outside on most
     # episodes; the fingers-aimed expert rests at the sphere's centre and keeps succeeding.
-    hand_aimed, fingers_aimed = for_task("reach-v3"), for_task("reach-v3", version=1)
-    assert _success(hand_aimed, 0.0) == 1.0 and _success(fingers_aimed, 0.0) == 1.0
-    assert _success(hand_aimed, -0.05) <= 0.3
-    assert _success(fingers_aimed, -0.05) == 1.0
-    assert _success(fingers_aimed, -0.2) == 1.0
+    measure = _margin().measure
+
+    def success(version: int, bias: float) -> float:
+        return float(measure(version, bias, axis=2, episodes=20, seed=1_000_000)[0])
+
+    assert success(0, 0.0) == 1.0 and success(1, 0.0) == 1.0
+    assert success(0, -0.05) <= 0.3
+    assert success(1, -0.05) == 1.0 and success(1, -0.2) == 1.0
 
 
 def test_versions_a_task_lacks_are_refused_with_the_valid_ones() -> None:
