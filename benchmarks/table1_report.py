@@ -7,7 +7,8 @@ read by :func:`r2wrap.bench.results.collect_runs` as any folder of ``r2wrap trai
   every row beside the paper's Table 1 cell with the stability measure
   (:func:`r2wrap.bench.results.run_table`), and the few-demo rows;
 - one PNG per task (the plain methods; mean over seeds with a bootstrap 95 % band,
-  :func:`r2wrap.bench.plots.plot_curves`), and for reach-v3 the probes of R² and of STIR² apart;
+  :func:`r2wrap.bench.plots.plot_curves`), and for reach-v3 the probes of R² and of STIR² apart and
+  the rows trained on each expert's demos (``-v1``: the fingers-aimed ``expert-v1``) side by side;
 - the generated blocks of ``benchmarks/RESULTS.md`` and ``README.md`` (between
   ``<!-- BEGIN table1_report:NAME -->`` and ``<!-- END table1_report:NAME -->``); the text around them
   is written by hand.
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from r2wrap.baselines.registry import METHODS
 from r2wrap.bench.plots import plot_curves
-from r2wrap.bench.results import RunRecord, collect_runs, glance_table, run_table
+from r2wrap.bench.results import RunRecord, collect_runs, glance_table, run_label, run_table
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results" / "table1"
@@ -45,6 +46,8 @@ TASKS = (
 )
 #: Issue 12's few-demo tasks (``benchmarks/table1.py``'s FEW_DEMO_BUDGETS): no paper column.
 FEW_DEMO_TASKS = tuple(f"metaworld/{t}-v3" for t in ("assembly", "box-close", "coffee-push", "stick-pull"))
+#: reach-v3's rows on Meta-World's hand-aimed demos (expert-v0) and on the fingers-aimed ones (-v1), one plot.
+EXPERT_ROWS = ("bconly", "bc", "bc-v1", "stir2", "stir2-v1", "stir2-ln", "stir2-ln-v1", "r2", "r2-v1")
 #: The bootstrap resamples of the curves' bands.
 REPS = 2000
 
@@ -105,6 +108,9 @@ def plots(records: list[RunRecord]) -> list[Path]:
         chosen = [r for r in reach if r.method in methods]
         if chosen:
             out += plot_curves(chosen, RESULTS, reps=REPS, filename=f"{{task}}-probes-{name}.png")
+    experts = [r for r in reach if run_label(r) in EXPERT_ROWS]
+    if any(run_label(r).endswith("-v1") for r in experts):
+        out += plot_curves(experts, RESULTS, reps=REPS, filename="{task}-experts.png")
     return out
 
 
