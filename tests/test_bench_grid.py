@@ -79,12 +79,9 @@ def test_sweep_union_shares_the_common_point_and_bonus_scale_is_times_the_bound(
 
 
 def test_table1_grid_has_every_task_at_the_budget_of_benchmarks_table1_py() -> None:
-    import importlib.util
+    from tests._scripts import load_benchmark
 
-    spec = importlib.util.spec_from_file_location("table1_queue", ROOT / "benchmarks" / "table1.py")
-    assert spec is not None and spec.loader is not None
-    queue = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(queue)
+    queue = load_benchmark("table1")
     grid = load_grid(ROOT / "benchmarks" / "table1.yaml")
     budgets = {r.task: r.steps for r in grid.runs}
     assert budgets == {queue.env_id(t): queue.BUDGETS[t] for t in queue.TABLE1_TASKS}

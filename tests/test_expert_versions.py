@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-from typing import Any
-
 import numpy as np
 import pytest
 
@@ -14,17 +10,7 @@ pytest.importorskip("metaworld")
 from r2wrap.datasets import build_dataset, dataset_id, dataset_version, load
 from r2wrap.errors import InvalidParameterError
 from r2wrap.experts import EXPERT_VERSIONS, Expert, FingersReachPolicy, for_task
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _margin() -> Any:
-    """benchmarks/expert_margin.py, whose ``measure`` the README's figures come from."""
-    spec = importlib.util.spec_from_file_location("expert_margin", ROOT / "benchmarks" / "expert_margin.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from tests._scripts import load_benchmark
 
 
 def test_the_fingers_aimed_expert_is_metaworlds_reach_policy_aimed_4_5_cm_higher() -> None:
@@ -42,7 +28,7 @@ def test_a_small_vertical_bias_breaks_metaworlds_reach_expert_and_not_the_finger
     # Meta-World's policy rests with the hand at the goal: the fingers' centre, 4.5 cm lower, is 5 mm
     # inside the 5 cm success sphere. A bias of 5 % of the action range leaves it outside on most
     # episodes; the fingers-aimed expert rests at the sphere's centre and keeps succeeding.
-    measure = _margin().measure
+    measure = load_benchmark("expert_margin").measure
 
     def success(version: int, bias: float) -> float:
         return float(measure(version, bias, axis=2, episodes=20, seed=1_000_000)[0])

@@ -3,7 +3,6 @@ benchmarks/table1_report.py's generated blocks of RESULTS.md."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 from typing import Any
@@ -12,16 +11,13 @@ import pytest
 
 from r2wrap.bench.paper import PAPER_TABLE1, paper_cell
 from r2wrap.bench.results import RunRecord, glance_table, run_label, run_table, stability
+from tests._scripts import load_benchmark
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _report() -> Any:
-    spec = importlib.util.spec_from_file_location("table1_report", ROOT / "benchmarks" / "table1_report.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("table1_report")
 
 
 def _rec(task: str, method: str, seed: int, rates: list[float], variant: str | None = None) -> RunRecord:
