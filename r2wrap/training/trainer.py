@@ -161,8 +161,10 @@ def fit_demos(demos: Any, env: Any) -> Any:
     """
     space = getattr(env, "observation_space", None)
     shape = getattr(space, "shape", None)
-    if demos is None or not isinstance(demos.observations, np.ndarray) or demos.observations.shape[1:] == shape:
-        return demos  # Dict observations (Fetch) are never extended
+    if demos is None or shape is None or not isinstance(demos.observations, np.ndarray):
+        return demos  # Dict observations (Fetch): never extended; the buffers check them
+    if demos.observations.shape[1:] == shape:
+        return demos
     extend = getattr(env.unwrapped, "extend_observations", None)
     if extend is None:
         raise InvalidParameterError(
