@@ -69,8 +69,9 @@ def env_id(task: str) -> str:
 
 def demos_id(task: str, version: int = 0) -> str:
     """The task's shipped 100-episode expert dataset (``version``: which expert, 0 the suite's own)."""
-    name = task if task.startswith("pybullet-") else f"metaworld-{task}"
-    return f"r2wrap/{name}/expert-v{version}"
+    from r2wrap.datasets import dataset_id
+
+    return dataset_id(env_id(task), version=version)
 
 
 def result_dir(task: str, method: str, seed: int, tag: str = "") -> Path:

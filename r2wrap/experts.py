@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from r2wrap._deps import require
 from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks.metaworld_env import GOAL, HAND
 from r2wrap.tasks.names import metaworld_name
 from r2wrap.tasks.registry import resolve_task
 
@@ -26,14 +27,6 @@ FACTORIES: dict[str, str] = {
     "metaworld": "r2wrap.experts:Expert",
     "pybullet": "r2wrap.tasks.pybullet.experts:WaypointExpert",
     "robotics": "r2wrap.tasks.robotics_experts:FetchExpert",
-}
-
-#: The expert versions beyond 0 (the suite's own expert), by task: version -> what differs. A
-#: dataset's id carries its version (``.../expert-v1``).
-EXPERT_VERSIONS: dict[str, dict[int, str]] = {
-    "metaworld/reach-v3": {
-        1: "r2wrap.experts.FingersReachPolicy: the fingers' centre, not the hand, is driven to the goal",
-    },
 }
 
 #: Where Meta-World's reach success is measured (``tcp_center``, the fingers' centre) against the
@@ -60,9 +53,14 @@ class FingersReachPolicy:
 
     def get_action(self, obs: NDArray[np.float64]) -> NDArray[np.float64]:
         """The action for one raw observation (39,): hand delta (3) and a zero grab effort."""
-        hand, goal = np.asarray(obs[0:3], np.float64), np.asarray(obs[36:39], np.float64)
+        hand, goal = np.asarray(obs[HAND], np.float64), np.asarray(obs[GOAL], np.float64)
         delta = np.clip(5.0 * (goal - FINGERS_BELOW_HAND - hand), -1.0, 1.0)
         return np.concatenate([delta, [0.0]])
+
+
+#: The expert versions beyond 0 (the suite's own expert), by task: version -> the policy class that
+#: replaces Meta-World's. A dataset's id carries its version (``.../expert-v1``).
+EXPERT_VERSIONS: dict[str, dict[int, type]] = {"metaworld/reach-v3": {1: FingersReachPolicy}}
 
 
 class Expert:
@@ -91,7 +89,8 @@ class Expert:
         _check_version(f"metaworld/{name}", version)
         policies = require("metaworld.policies")
         self.task, self.noise, self.version = f"metaworld/{name}", float(noise), int(version)
-        self.policy: Any = FingersReachPolicy() if version == 1 else policies.ENV_POLICY_MAP[name]()
+        own = EXPERT_VERSIONS.get(self.task, {}).get(version)
+        self.policy: Any = own() if own is not None else policies.ENV_POLICY_MAP[name]()
         self.rng = np.random.default_rng(seed)
 
     def __call__(self, obs: ArrayLike) -> NDArray[np.float32]:

@@ -7,10 +7,10 @@ import pytest
 
 pytest.importorskip("metaworld")
 
-from r2wrap.errors import InvalidParameterError
+from r2wrap.datasets import fit_to_env
+from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.tasks import make_env
 from r2wrap.tasks.metaworld_env import MetaWorldTask
-from r2wrap.training.trainer import fit_demos
 from r2wrap.transitions import Transitions
 
 
@@ -72,20 +72,31 @@ def _demos(obs_dim: int, n: int = 6) -> Transitions:
     return Transitions(obs, np.zeros((n, 4), np.float32), np.zeros(n), nxt, z, z, np.arange(n)[::-1].copy(), z, ~z)
 
 
-def test_fit_demos_extends_raw_demos_keeps_fitting_ones_and_refuses_the_rest() -> None:
+def test_fit_to_env_extends_raw_demos_and_leaves_the_rest_to_the_buffers_check() -> None:
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from r2wrap.sb3 import add_demonstrations
+
     ext = make_env("reach-v3", seed=0, relative_features=True)
     raw = _demos(39)
-    fitted = fit_demos(raw, ext)
+    fitted = fit_to_env(raw, ext)
     assert fitted.observations.shape == (6, 51)
     np.testing.assert_allclose(fitted.observations, _reference(raw.observations), atol=1e-6)
     np.testing.assert_allclose(fitted.next_observations, _reference(raw.next_observations), atol=1e-6)
     np.testing.assert_array_equal(fitted.actions, raw.actions)
-    assert fit_demos(fitted, ext) is fitted  # already in the env's form
-    assert fit_demos(raw, make_env("reach-v3", seed=0)) is raw  # the plain env: untouched
-    with pytest.raises(InvalidParameterError, match=r"shape \(7,\)"):
-        fit_demos(_demos(7), ext)
-    with pytest.raises(InvalidParameterError, match=r"shape \(7,\)"):
-        fit_demos(_demos(7), make_env("reach-v3", seed=0))
+    assert fit_to_env(fitted, ext) is fitted  # already in the env's form
+    assert fit_to_env(raw, make_env("reach-v3", seed=0)) is raw  # the plain env: untouched
+    for env in (ext, make_env("reach-v3", seed=0)):  # the env's extension refuses what is not raw
+        with pytest.raises(InvalidParameterError, match="39 numbers"):
+            fit_to_env(_demos(7), env)
+    import gymnasium as gym
+
+    pendulum = gym.make("Pendulum-v1")  # no extension: the demos stay, and the buffer names the mismatch
+    wrong = fit_to_env(_demos(7), pendulum)
+    assert wrong.observations.shape == (6, 7)
+    buffer = ReplayBuffer(50, pendulum.observation_space, gym.spaces.Box(-1, 1, (4,)))
+    with pytest.raises(SpaceMismatchError, match=r"observations \(7,\) vs the buffer's \(3,\)"):
+        add_demonstrations(buffer, wrong, relabel=False)
 
 
 def test_r2wrap_train_extends_the_shipped_demos_and_records_the_option(tmp_path) -> None:

@@ -11,7 +11,7 @@ from r2wrap.datasets.convert import episode_success, to_transitions
 from r2wrap.datasets.ids import SHIPPED, dataset_id, dataset_version, parse_dataset_id
 from r2wrap.datasets.load import CorruptDatasetError, iter_episodes, load
 from r2wrap.datasets.location import list_dataset_ids, search_roots
-from r2wrap.datasets.spaces import check_spaces
+from r2wrap.datasets.spaces import check_spaces, fit_to_env
 from r2wrap.datasets.verify import Check, verify
 
 __all__ = [
@@ -23,6 +23,7 @@ __all__ = [
     "dataset_id",
     "dataset_version",
     "episode_success",
+    "fit_to_env",
     "iter_episodes",
     "list_dataset_ids",
     "load",

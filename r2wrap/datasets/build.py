@@ -321,17 +321,18 @@ def _provenance(task: str, env: Any, n: int, facts: dict[str, Any]) -> tuple[str
     )
     limit = env.spec.max_episode_steps
     if task.startswith("metaworld/"):
+        expert_version = int(facts.get("version") or 0)
+        policy = type(Expert(task, version=expert_version).policy)
+        source = f"r2wrap's {policy.__name__}" if expert_version else "Meta-World's scripted policy"
         description = (
             f"Meta-World 3.1.1 {task.removeprefix('metaworld/')} in R² form (sparse reward "
             f"{env.success_reward:g} on success, the episode ends on success, {limit}-step limit, "
-            f"goal resampled every episode), recorded from Meta-World's scripted policy{noise_txt}, actions "
+            f"goal resampled every episode), recorded from {source}{noise_txt}, actions "
             f"clipped to [-1, 1]. {kept_txt}"
         )
-        if facts.get("version"):
-            policy = type(Expert(task, version=facts["version"]).policy)
-            description = description.replace("Meta-World's scripted policy", f"r2wrap's {policy.__name__}")
-            return description, f"{policy.__module__}.{policy.__qualname__}"
-        return description, f"metaworld.policies.{type(env_expert_policy(task)).__name__}"
+        # version 0 keeps the name its datasets were built with (metaworld.policies re-exports it)
+        own = f"{policy.__module__}.{policy.__qualname__}"
+        return description, own if expert_version else f"metaworld.policies.{policy.__name__}"
     expert = for_task(task)
     plan = getattr(expert, "plan", expert)
     algorithm = f"{plan.__module__}.{getattr(plan, '__qualname__', type(plan).__name__)}"
@@ -354,8 +355,3 @@ def _provenance(task: str, env: Any, n: int, facts: dict[str, Any]) -> tuple[str
         f"from r2wrap's scripted expert {algorithm}{noise_txt}, actions clipped to [-1, 1]. {kept_txt}"
     )
     return description, algorithm
-
-
-def env_expert_policy(task: str) -> Any:
-    """Meta-World's scripted policy object for ``task`` (for its class name)."""
-    return Expert(task).policy

@@ -26,8 +26,8 @@ What differs from ``gym.make("Meta-World/MT1", env_name=...)`` and why:
   :meth:`MetaWorldTask.extend_observations`). A Meta-World task's success is mostly a distance of a
   few centimetres between two of those points (reach's is from the fingers' centre, 4.5 cm below the
   observed hand), which a critic otherwise has to work out from absolute positions to the
-  millimetre. The datasets keep the 39 raw numbers; ``r2wrap train`` extends their observations with
-  the same function.
+  millimetre. The datasets keep the 39 raw numbers; :func:`r2wrap.datasets.fit_to_env` (which
+  ``r2wrap train`` calls) extends their observations with the same function.
 """
 
 from __future__ import annotations
@@ -50,7 +50,8 @@ Obs = NDArray[np.float32]
 # Meta-World v3's observation: [hand xyz, gripper opening, object 1 xyz + quaternion, object 2 xyz +
 # quaternion] for this frame and the previous one (18 + 18), then the goal xyz.
 RAW_DIM = 39
-_HAND, _OBJECT, _GOAL = slice(0, 3), slice(4, 7), slice(36, 39)
+#: Where the raw observation holds the hand (this frame), the first object (this frame) and the goal.
+HAND, OBJECT, GOAL = slice(0, 3), slice(4, 7), slice(36, 39)
 #: How many numbers ``relative_features=True`` appends: three difference vectors and their lengths.
 RELATIVE_DIM = 12
 
@@ -169,7 +170,7 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         if not self.relative_features:
             return raw.astype(np.float32)
         x = raw.astype(np.float32).astype(np.float64)  # from the stored float32 numbers, as a dataset's
-        hand, obj, goal = x[..., _HAND], x[..., _OBJECT], x[..., _GOAL]
+        hand, obj, goal = x[..., HAND], x[..., OBJECT], x[..., GOAL]
         diffs = [goal - hand, goal - obj, obj - hand]
         norms = [np.linalg.norm(d, axis=-1, keepdims=True) for d in diffs]
         return np.concatenate([x, *diffs, *norms], axis=-1).astype(np.float32)

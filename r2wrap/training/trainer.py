@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 import platform
 import shutil
@@ -136,7 +135,7 @@ def _registry() -> Any:
     return importlib.import_module("r2wrap.baselines")
 
 
-def _load_demos(dataset_id: str | None, episodes: int | None = None) -> Any:
+def _load_demos(dataset_id: str | None, episodes: int | None = None, env: Any = None) -> Any:
     if dataset_id is None:
         return None
     datasets = importlib.import_module("r2wrap.datasets")
@@ -144,45 +143,8 @@ def _load_demos(dataset_id: str | None, episodes: int | None = None) -> Any:
     if episodes is not None:
         dataset = list(dataset.iterate_episodes(range(min(episodes, dataset.total_episodes))))
     # raw sparse rewards: the R² methods relabel them in their buffers, the others keep them raw
-    return datasets.to_transitions(dataset, bonus=0)
-
-
-def fit_demos(demos: Any, env: Any) -> Any:
-    """The demos with observations in ``env``'s form.
-
-    Note:
-        Datasets store an env's raw observations. An env whose observations extend the raw ones (a
-        Meta-World task with ``relative_features=True``) says how through ``extend_observations``
-        on its unwrapped env; demos whose observation shape already matches are kept as they are.
-
-    Raises:
-        InvalidParameterError: the demos' observations fit neither the env's space nor its
-            ``extend_observations``.
-    """
-    space = getattr(env, "observation_space", None)
-    shape = getattr(space, "shape", None)
-    if demos is None or shape is None or not isinstance(demos.observations, np.ndarray):
-        return demos  # Dict observations (Fetch): never extended; the buffers check them
-    if demos.observations.shape[1:] == shape:
-        return demos
-    extend = getattr(env.unwrapped, "extend_observations", None)
-    if extend is None:
-        raise InvalidParameterError(
-            f"the demos' observations have shape {demos.observations.shape[1:]}, the env's {shape}"
-        )
-    got = demos.observations.shape[1:]
-    try:
-        fitted = dataclasses.replace(
-            demos, observations=extend(demos.observations), next_observations=extend(demos.next_observations)
-        )
-    except InvalidParameterError as err:
-        raise InvalidParameterError(f"the demos' observations have shape {got}, the env's {shape}: {err}") from err
-    if fitted.observations.shape[1:] != shape:
-        raise InvalidParameterError(
-            f"the demos' observations have shape {got}; extended, {fitted.observations.shape[1:]}, "
-            f"not the env's {shape}"
-        )
-    return fitted
+    # in the env's observation form (Meta-World's relative_features extends the raw observations)
+    return datasets.fit_to_env(datasets.to_transitions(dataset, bonus=0), env)
 
 
 def _buffer_bytes(model: Any) -> int:
@@ -327,7 +289,7 @@ def _run(
     echo: Callable[[str], None],
 ) -> TrainResult:
     env = ResetSnapshot(make(cfg.seed))
-    demos = fit_demos(_load_demos(cfg.demos, cfg.demo_episodes), env)
+    demos = _load_demos(cfg.demos, cfg.demo_episodes, env)
     model, method_callbacks = reg.build(
         cfg.method, env, demos=demos, seed=cfg.seed, hyper=dict(cfg.hyper), tensorboard_log=str(run.tensorboard)
     )
