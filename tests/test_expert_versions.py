@@ -38,6 +38,14 @@ def test_a_small_vertical_bias_breaks_metaworlds_reach_expert_and_not_the_finger
     assert success(1, -0.05) == 1.0 and success(1, -0.2) == 1.0
 
 
+def test_the_margin_is_measured_on_any_metaworld_task() -> None:
+    # coffee-push's scripted expert pushes the mug and does not rest at an edge: a vertical bias of
+    # -0.2 leaves it succeeding (results/table1/expert-margin-coffee-push-v3.md: 1.00 over 50 episodes).
+    measure = load_benchmark("expert_margin").measure
+    success, length = measure(0, -0.2, axis=2, episodes=3, seed=1_000_000, task="metaworld/coffee-push-v3")
+    assert success == 1.0 and length < 150
+
+
 def test_versions_a_task_lacks_are_refused_with_the_valid_ones() -> None:
     assert set(EXPERT_VERSIONS) == {"metaworld/reach-v3"}
     with pytest.raises(InvalidParameterError, match="no expert version 1; valid: 0"):
