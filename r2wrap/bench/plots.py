@@ -47,7 +47,7 @@ def plot_curves(
             if not steps:
                 continue
             mean, low, high = curve_band(rates, reps=reps, seed=seed)
-            (line,) = ax.plot(steps, mean, lw=2, label=f"{group} ({len(runs)} seeds)")
+            (line,) = ax.plot(steps, mean, lw=2, label=f"{group} ({len(runs)} seed{'' if len(runs) == 1 else 's'})")
             ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2, lw=0)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("success rate (deterministic policy)")
