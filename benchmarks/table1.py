@@ -127,7 +127,7 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
     t0 = time.time()
     proc = subprocess.run(cmd, env=env, cwd=args.source)
     if proc.returncode != 0 or not finished(run_dir, steps):
-        print(f"FAILED ({proc.returncode}) {task} {method} seed {seed}", flush=True)
+        print(f"FAILED ({proc.returncode}) {task} {method}{tag} seed {seed}", flush=True)
         return False
     dest.mkdir(parents=True, exist_ok=True)
     for name in KEPT:  # paths relative to the repository: the committed copy names no machine's folders
@@ -137,7 +137,7 @@ def run_one(task: str, method: str, seed: int, steps: int, args: argparse.Namesp
         f"{source_commit(args.source)}\nsets: {args.sets}\nenv options: {args.env_options}\n"
         + (f"demos: {demos_id(task, args.expert_version)}\n" if args.expert_version else "")
     )
-    print(f"done {task} {method} seed {seed} in {time.time() - t0:.0f} s -> {dest.relative_to(ROOT)}", flush=True)
+    print(f"done {task} {method}{tag} seed {seed} in {time.time() - t0:.0f} s -> {dest.relative_to(ROOT)}", flush=True)
     return True
 
 
