@@ -30,7 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "table1"
 OUT = ROOT / "benchmarks" / "results" / "table1"
-RADIUS = {"reach-v3": 0.05}
+RADIUS = {"reach-v3": 0.05, "button-press-v3": 0.02}
 
 
 def measure(task: str, row: str, seed: int, episodes: int) -> dict[str, float] | None:
