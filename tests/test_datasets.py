@@ -265,21 +265,39 @@ def test_shipped_files_are_small() -> None:
 
 
 def _rebuild_matches_shipped(ds_id: str, root: Path) -> None:
-    from r2wrap.datasets.digest import file_sha256, read_checksums
+    from r2wrap.datasets.load import iter_episodes, open_checked
 
     task, noise = parse_dataset_id(ds_id)
     build_dataset(task, episodes=100, seed=0, noise=noise, version=dataset_version(ds_id), out=root, progress=False)
-    sums = read_checksums(REPO_DATASETS)
-    for name in ("main_data.hdf5", "metadata.json"):
-        rel = f"{ds_id}/data/{name}"
-        assert file_sha256(root / rel) == sums[rel], f"{rel} differs from SHA256SUMS"
+    # Same metadata but for the content digest, which covers the logged infos below.
+    meta = [json.loads((base / ds_id / "data" / "metadata.json").read_text()) for base in (root, REPO_DATASETS)]
+    for m in meta:
+        m.pop("content_sha256")
+    assert meta[0] == meta[1]
+    # Same episodes: observations, actions, rewards, ends and the integer / boolean infos bit for bit.
+    # Meta-World's dense reward (infos/env_reward, logged, never trained on) is computed with numpy's
+    # transcendental functions, whose last bits vary across numpy builds (numpy 2.4.6 moves 95 of the
+    # 100 episodes' env_reward by about 1e-16): float infos are compared to 1e-12.
+    got, want = (list(iter_episodes(open_checked(base / ds_id))) for base in (root, REPO_DATASETS))
+    assert len(got) == len(want) == 100
+    for g, w in zip(got, want, strict=True):
+        for name in ("observations", "actions", "rewards", "terminations", "truncations"):
+            x, y = getattr(g, name), getattr(w, name)
+            assert x.dtype == y.dtype and np.array_equal(x, y), f"{ds_id} episode {w.id}: {name} differ"
+        assert sorted(g.infos) == sorted(w.infos)
+        for key, y in w.infos.items():
+            x = g.infos[key]
+            if np.asarray(y).dtype.kind == "f":
+                np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12, err_msg=f"{ds_id} infos/{key}")
+            else:
+                assert np.array_equal(x, y), f"{ds_id} episode {w.id}: infos/{key} differ"
 
 
-def test_rebuild_reproduces_shipped_reach_byte_for_byte(tmp_path: Path) -> None:
+def test_rebuild_reproduces_the_shipped_reach_episodes(tmp_path: Path) -> None:
     _rebuild_matches_shipped(REACH, tmp_path)
 
 
-def test_rebuild_reproduces_the_fingers_aimed_reach_dataset_byte_for_byte(tmp_path: Path) -> None:
+def test_rebuild_reproduces_the_fingers_aimed_reach_episodes(tmp_path: Path) -> None:
     _rebuild_matches_shipped("r2wrap/metaworld-reach-v3/expert-v1", tmp_path)
 
 
