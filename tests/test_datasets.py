@@ -269,15 +269,16 @@ def _rebuild_matches_shipped(ds_id: str, root: Path) -> None:
 
     task, noise = parse_dataset_id(ds_id)
     build_dataset(task, episodes=100, seed=0, noise=noise, version=dataset_version(ds_id), out=root, progress=False)
-    # Same metadata but for the content digest, which covers the logged infos below.
+    # Same metadata but for the content digest, which covers the logged infos below (and so the HDF5
+    # file's bytes differ with them).
     meta = [json.loads((base / ds_id / "data" / "metadata.json").read_text()) for base in (root, REPO_DATASETS)]
     for m in meta:
         m.pop("content_sha256")
     assert meta[0] == meta[1]
     # Same episodes: observations, actions, rewards, ends and the integer / boolean infos bit for bit.
-    # Meta-World's dense reward (infos/env_reward, logged, never trained on) is computed with numpy's
-    # transcendental functions, whose last bits vary across numpy builds (numpy 2.4.6 moves 95 of the
-    # 100 episodes' env_reward by about 1e-16): float infos are compared to 1e-12.
+    # Meta-World's dense reward (infos/env_reward, logged, never trained on) goes through numpy's SIMD
+    # kernels, whose last bits depend on the CPU: with the same numpy 2.4.6, an AMD EPYC without AVX-512
+    # moves 95 of the 100 episodes' env_reward by about 1e-16. Float infos are compared to 1e-12.
     got, want = (list(iter_episodes(open_checked(base / ds_id))) for base in (root, REPO_DATASETS))
     assert len(got) == len(want) == 100
     for g, w in zip(got, want, strict=True):
