@@ -18,7 +18,8 @@ import warnings
 from pathlib import Path
 
 from r2wrap.datasets import SHIPPED, build_dataset, dataset_version, parse_dataset_id
-from r2wrap.datasets.digest import file_sha256, read_checksums, write_checksums
+from r2wrap.datasets.digest import episode_differences, file_sha256, read_checksums, write_checksums
+from r2wrap.datasets.load import iter_episodes, open_checked
 
 #: The Minari root of the shipped datasets (a subfolder: see r2wrap/datasets/location.py for why).
 ROOT = Path(__file__).resolve().parent / "minari"
@@ -38,21 +39,31 @@ def build(root: Path, ids: list[str], episodes: int, seed: int) -> None:
 
 
 def check(ids: list[str], episodes: int, seed: int) -> int:
+    """Rebuild ``ids`` into a temporary folder: byte-for-byte against SHA256SUMS, else episode by episode.
+
+    A dataset whose files differ but whose episodes match (``episode_differences``: the arrays bit for bit,
+    the logged float infos to 1e-12, which is how a CPU without AVX-512 rebuilds them) counts as reproduced.
+    """
     want = {rel: digest for rel, digest in read_checksums(ROOT).items() if rel.split("/data/")[0] in ids}
+    bad = 0
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         build(root, ids, episodes, seed)
-        bad = 0
-        for rel, digest in want.items():
-            got = file_sha256(root / rel) if (root / rel).is_file() else "missing"
-            same = got == digest
-            bad += not same
-            print(f"{'same' if same else 'DIFFERENT'}  {rel}")
-    missing = [i for i in ids if not any(rel.startswith(f"{i}/") for rel in want)]
-    for ds_id in missing:
-        print(f"NOT IN SHA256SUMS  {ds_id}")
-    bad += len(missing)
-    print("byte-for-byte identical" if not bad else f"{bad} file(s) differ")
+        for ds_id in ids:
+            rels = [rel for rel in want if rel.startswith(f"{ds_id}/")]
+            if not rels:
+                print(f"NOT IN SHA256SUMS  {ds_id}")
+                bad += 1
+                continue
+            if all((root / rel).is_file() and file_sha256(root / rel) == want[rel] for rel in rels):
+                print(f"same bytes     {ds_id}")
+                continue
+            differ = episode_differences(
+                iter_episodes(open_checked(root / ds_id)), iter_episodes(open_checked(ROOT / ds_id))
+            )
+            print(f"same episodes  {ds_id} (other bytes)" if not differ else f"DIFFERENT      {ds_id}: {differ[:3]}")
+            bad += bool(differ)
+    print("reproduced" if not bad else f"{bad} dataset(s) differ")
     return 1 if bad else 0
 
 

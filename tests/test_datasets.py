@@ -265,6 +265,7 @@ def test_shipped_files_are_small() -> None:
 
 
 def _rebuild_matches_shipped(ds_id: str, root: Path) -> None:
+    from r2wrap.datasets.digest import episode_differences
     from r2wrap.datasets.load import iter_episodes, open_checked
 
     task, noise = parse_dataset_id(ds_id)
@@ -275,23 +276,11 @@ def _rebuild_matches_shipped(ds_id: str, root: Path) -> None:
     for m in meta:
         m.pop("content_sha256")
     assert meta[0] == meta[1]
-    # Same episodes: observations, actions, rewards, ends and the integer / boolean infos bit for bit.
-    # Meta-World's dense reward (infos/env_reward, logged, never trained on) goes through numpy's SIMD
-    # kernels, whose last bits depend on the CPU: with the same numpy 2.4.6, an AMD EPYC without AVX-512
-    # moves 95 of the 100 episodes' env_reward by about 1e-16. Float infos are compared to 1e-12.
+    # Same episodes: the arrays bit for bit, float infos (Meta-World's logged dense reward, whose last
+    # bits depend on the CPU) to 1e-12. The HDF5 bytes and content_sha256 move with those bits.
     got, want = (list(iter_episodes(open_checked(base / ds_id))) for base in (root, REPO_DATASETS))
-    assert len(got) == len(want) == 100
-    for g, w in zip(got, want, strict=True):
-        for name in ("observations", "actions", "rewards", "terminations", "truncations"):
-            x, y = getattr(g, name), getattr(w, name)
-            assert x.dtype == y.dtype and np.array_equal(x, y), f"{ds_id} episode {w.id}: {name} differ"
-        assert sorted(g.infos) == sorted(w.infos)
-        for key, y in w.infos.items():
-            x = g.infos[key]
-            if np.asarray(y).dtype.kind == "f":
-                np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12, err_msg=f"{ds_id} infos/{key}")
-            else:
-                assert np.array_equal(x, y), f"{ds_id} episode {w.id}: infos/{key} differ"
+    assert len(want) == 100
+    assert episode_differences(got, want) == []
 
 
 def test_rebuild_reproduces_the_shipped_reach_episodes(tmp_path: Path) -> None:

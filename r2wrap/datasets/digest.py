@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CHECKSUM_FILE", "content_digest", "file_sha256", "read_checksums", "write_checksums"]
+__all__ = ["CHECKSUM_FILE", "content_digest", "episode_differences", "file_sha256", "read_checksums", "write_checksums"]
 
 #: The checksum file beside the shipped datasets, in ``sha256sum`` format (``sha256sum -c SHA256SUMS``).
 CHECKSUM_FILE = "SHA256SUMS"
@@ -57,6 +57,55 @@ def content_digest(episodes: Iterable[Any]) -> str:
         for key in sorted(infos):
             _update(h, f"infos/{key}", infos[key])
     return h.hexdigest()
+
+
+#: How far a float info may move between two builds of the same episodes. Meta-World's logged dense
+#: reward goes through numpy's SIMD kernels, whose last bits depend on the CPU (with numpy 2.4.6, a CPU
+#: without AVX-512 rebuilds the shipped reach datasets with ``infos/env_reward`` different in its last bits).
+FLOAT_INFO_TOLERANCE = 1e-12
+
+
+def episode_differences(got: Iterable[Any], want: Iterable[Any]) -> list[str]:
+    """What differs between two datasets' episodes (empty: the same episodes).
+
+    Observations, actions, rewards, terminations, truncations and non-float infos must be equal bit for
+    bit (dtype included); float infos, which are logged and never trained on, within
+    :data:`FLOAT_INFO_TOLERANCE`. Unlike :func:`content_digest`, this holds across CPUs.
+
+    Example:
+        >>> from types import SimpleNamespace
+        >>> def ep(r): return SimpleNamespace(observations=np.zeros((2, 3)), actions=np.zeros((1, 1)),
+        ...     rewards=np.zeros(1), terminations=np.ones(1, bool), truncations=np.zeros(1, bool),
+        ...     infos={"env_reward": np.array([r])})
+        >>> episode_differences([ep(1.0)], [ep(1.0 + 1e-15)])
+        []
+        >>> episode_differences([ep(1.0)], [ep(1.1)])
+        ['episode 0: infos/env_reward']
+    """
+    got, want = list(got), list(want)
+    if len(got) != len(want):
+        return [f"{len(got)} episodes, {len(want)} wanted"]
+    out = []
+    for i, (g, w) in enumerate(zip(got, want, strict=True)):
+        for name in ("observations", "actions", "rewards", "terminations", "truncations"):
+            x, y = np.asarray(getattr(g, name)), np.asarray(getattr(w, name))
+            if x.dtype != y.dtype or not np.array_equal(x, y):
+                out.append(f"episode {i}: {name}")
+        g_infos, w_infos = getattr(g, "infos", None) or {}, getattr(w, "infos", None) or {}
+        if sorted(g_infos) != sorted(w_infos):
+            out.append(f"episode {i}: info keys {sorted(g_infos)}, {sorted(w_infos)} wanted")
+            continue
+        for key in sorted(w_infos):
+            x, y = np.asarray(g_infos[key]), np.asarray(w_infos[key])
+            if x.dtype.kind == "f" and y.dtype.kind == "f":
+                same = x.shape == y.shape and np.allclose(
+                    x, y, rtol=FLOAT_INFO_TOLERANCE, atol=FLOAT_INFO_TOLERANCE, equal_nan=True
+                )
+            else:
+                same = x.dtype == y.dtype and np.array_equal(x, y)
+            if not same:
+                out.append(f"episode {i}: infos/{key}")
+    return out
 
 
 def read_checksums(root: Path) -> dict[str, str]:
