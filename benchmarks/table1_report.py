@@ -98,10 +98,36 @@ def fill(text: str, generated: dict[str, str]) -> str:
     return re.sub(pattern, lambda m: swap(m) if m.group(1) in generated else m.group(0), text, flags=re.S)
 
 
+def demo_count(label: str) -> int | None:
+    """The demo count of a few-demo row's label, else None.
+
+    >>> demo_count("stir2-rel-3demos"), demo_count("bconly-10demos"), demo_count("r2-rel-ln")
+    (3, 10, None)
+    """
+    m = re.search(r"-(\d+)demos$", label)
+    return int(m.group(1)) if m else None
+
+
+def few_demo_style(label: str) -> dict[str, str]:
+    """A few-demo row's line: one colour per method (the same in every figure), dashed on the raw observation.
+
+    >>> few_demo_style("stir2-rel-3demos"), few_demo_style("stir2-3demos")
+    ({'color': 'C6', 'ls': '-'}, {'color': 'C6', 'ls': '--'})
+    """
+    method = label.split("-")[0]
+    color = f"C{METHODS.index(method)}" if method in METHODS else "k"
+    return {"color": color, "ls": "-" if "-rel" in label else "--"}
+
+
 def plots(records: list[RunRecord]) -> list[Path]:
-    """``<task>.png`` per task (plain methods; the few-demo tasks: every row), and reach-v3's probes by family."""
-    chosen = [r for r in records if not r.settings or r.task in FEW_DEMO_TASKS]
+    """``<task>.png`` per task (plain methods), ``<task>-<N>demos.png`` per few-demo task and demo count
+    (every row: solid with the goal-relative features, dashed without), and reach-v3's probes by family."""
+    chosen = [r for r in records if not r.settings and r.task not in FEW_DEMO_TASKS]
     out = plot_curves(chosen, RESULTS, reps=REPS, filename="{task}.png")
+    few = [r for r in records if r.task in FEW_DEMO_TASKS]
+    for n in sorted({demo_count(run_label(r)) for r in few} - {None}):
+        chosen = [r for r in few if demo_count(run_label(r)) == n]
+        out += plot_curves(chosen, RESULTS, reps=REPS, filename=f"{{task}}-{n}demos.png", style=few_demo_style)
     reach = [r for r in records if r.task == "metaworld/reach-v3"]
     families = {"r2": ("r2", "rlpd", "demo"), "stir2": ("stir2", "ibrl", "bconly")}
     for name, methods in families.items():

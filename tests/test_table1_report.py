@@ -143,3 +143,32 @@ def test_committed_tables_are_what_the_report_makes_of_the_committed_runs(name: 
     assert report.fill(text, report.blocks(records)) == text, (
         f"rerun `python benchmarks/table1_report.py` and commit it with the runs: {name} is stale"
     )
+
+
+def test_few_demo_plots_one_per_demo_count_with_a_colour_per_method(tmp_path: Path, monkeypatch: Any) -> None:
+    report = _report()
+    monkeypatch.setattr(report, "RESULTS", tmp_path)
+    monkeypatch.setattr(report, "REPS", 20)
+    task = "metaworld/coffee-push-v3"
+    recs = [
+        _rec(task, "stir2", 0, [0.0, 0.3], variant="3demos"),
+        _rec(task, "stir2", 0, [0.0, 0.2], variant="rel-3demos"),
+        _rec(task, "bconly", 0, [0.0, 0.6], variant="rel-3demos"),
+        _rec(task, "bconly", 0, [0.0, 0.8], variant="10demos"),
+        _rec("metaworld/reach-v3", "r2", 0, [0.0, 0.1]),
+    ]
+    names = sorted(p.name for p in report.plots(recs))
+    assert [n for n in names if "coffee" in n] == [
+        "metaworld-coffee-push-v3-10demos.png",
+        "metaworld-coffee-push-v3-3demos.png",
+    ]
+    assert "metaworld-reach-v3.png" in names  # a main task keeps its one figure
+    styles = [report.few_demo_style(run_label(r)) for r in recs[:3]]
+    assert styles[0]["color"] == styles[1]["color"] != styles[2]["color"]
+    assert (styles[0]["ls"], styles[1]["ls"]) == ("--", "-")
+
+
+def test_line_colors_do_not_repeat_up_to_20_rows() -> None:
+    from r2wrap.bench.plots import line_colors
+
+    assert len(set(line_colors(11))) == 11 and len(set(line_colors(20))) == 20

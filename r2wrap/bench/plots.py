@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +12,7 @@ import numpy as np
 from r2wrap._deps import require
 from r2wrap.bench.results import RunRecord, curve_matrix, group_records, steps_to_threshold
 
-__all__ = ["plot_aggregates", "plot_curves", "plot_figure2", "plot_profiles"]
+__all__ = ["line_colors", "plot_aggregates", "plot_curves", "plot_figure2", "plot_profiles"]
 
 
 def _plt() -> Any:
@@ -30,11 +30,38 @@ def _save(fig: Any, path: Path, **kwargs: Any) -> None:
     os.replace(tmp, path)
 
 
+def line_colors(count: int) -> list[str]:
+    """``count`` distinct Matplotlib colours: tab10's while they last, tab20's up to 20, then repeating.
+
+    Example:
+        >>> line_colors(3)
+        ['C0', 'C1', 'C2']
+        >>> len(set(line_colors(14))), len(set(line_colors(25)))
+        (14, 20)
+    """
+    if count <= 10:
+        return [f"C{i}" for i in range(count)]
+    cmap = _plt().get_cmap("tab20")
+    return [cmap(i % 20) for i in range(count)]
+
+
 def plot_curves(
-    records: Sequence[RunRecord], out: Path, *, reps: int, seed: int = 0, filename: str = "curves-{task}.png"
+    records: Sequence[RunRecord],
+    out: Path,
+    *,
+    reps: int,
+    seed: int = 0,
+    filename: str = "curves-{task}.png",
+    style: Callable[[str], Mapping[str, Any]] | None = None,
 ) -> list[Path]:
     """One PNG per task (``filename`` with ``{task}`` made file-safe): the mean success rate over seeds
-    of each row (:func:`r2wrap.bench.results.run_label`) with a bootstrap 95 % band."""
+    of each row (:func:`r2wrap.bench.results.run_label`) with a bootstrap 95 % band.
+
+    Note:
+        Each row gets its own colour (:func:`line_colors`, no colour twice up to 20 rows). ``style(row)``
+        returns Matplotlib line options (``color``, ``ls``) that replace the default for that row, e.g.
+        one colour per method and a dashed line for one setting, the same in every figure.
+    """
     from r2wrap.bench.aggregate import curve_band
     from r2wrap.bench.grid import _safe
 
@@ -42,12 +69,15 @@ def plot_curves(
     written = []
     for task, groups in group_records(records).items():
         fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
-        for group, runs in groups.items():
+        for (group, runs), color in zip(groups.items(), line_colors(len(groups)), strict=True):
             steps, rates = curve_matrix(runs)
             if not steps:
                 continue
             mean, low, high = curve_band(rates, reps=reps, seed=seed)
-            (line,) = ax.plot(steps, mean, lw=2, label=f"{group} ({len(runs)} seed{'' if len(runs) == 1 else 's'})")
+            options = {"color": color, "lw": 2, **(style(group) if style is not None else {})}
+            (line,) = ax.plot(
+                steps, mean, label=f"{group} ({len(runs)} seed{'' if len(runs) == 1 else 's'})", **options
+            )
             ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2, lw=0)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("success rate (deterministic policy)")
