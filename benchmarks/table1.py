@@ -163,10 +163,21 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--env-option", dest="env_options", action="append", default=[], help="an env option (KEY=VALUE)")
     p.add_argument("--tag", default="", help="a suffix for the method's folder name when --set changes the recipe")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="a budget other than the task's (every task of the call); give it a --tag",
+    )
     p.add_argument("--list", action="store_true", help="print done / queued runs and exit")
     args = p.parse_args(argv)
     if args.expert_version and not args.tag:
         p.error("--expert-version needs a --tag: its runs must not land in the shipped demos' folders")
+    if args.steps is not None and (args.steps < 1 or not args.tag):
+        p.error(
+            f"--steps should be >= 1 and come with a --tag (its runs must not land in the budget's folders); "
+            f"got {args.steps}"
+        )
     tasks = [t for t in args.tasks.split(",") if t]
     methods = [m for m in args.methods.split(",") if m]
     seeds = [int(s) for s in args.seeds.split(",") if s]
@@ -174,14 +185,15 @@ def main(argv: list[str] | None = None) -> int:
         queue = [(t, m, s) for t in tasks for m in methods for s in seeds]
     else:
         queue = [(t, m, s) for s in seeds for t in tasks for m in methods]
+    budget = {t: BUDGETS[t] if args.steps is None else args.steps for t in tasks}
     if args.list:
         for t, m, s in queue:
-            state = "done" if finished(result_dir(t, m, s, args.tag), BUDGETS[t]) else "queued"
-            print(f"{state:7s} {t} {m}{args.tag} seed {s} ({BUDGETS[t]} steps)")
+            state = "done" if finished(result_dir(t, m, s, args.tag), budget[t]) else "queued"
+            print(f"{state:7s} {t} {m}{args.tag} seed {s} ({budget[t]} steps)")
         return 0
     failures = 0
     for t, m, s in queue:
-        if not run_one(t, m, s, BUDGETS[t], args):
+        if not run_one(t, m, s, budget[t], args):
             failures += 1
     print(f"grid finished, {failures} failed run(s)")
     return 1 if failures else 0

@@ -168,3 +168,25 @@ def test_cli_list_shows_each_run_and_its_state(tmp_path: Path, capsys: pytest.Ca
         "new        r2wrap.testing.envs-TaggedEnv/r2-seed1  (20000 steps)",
         f"2 runs under {tmp_path / 'out'}",
     ]
+
+
+def test_table1_steps_sets_another_budget_and_needs_a_tag(capsys: pytest.CaptureFixture[str]) -> None:
+    from tests._scripts import load_benchmark
+
+    queue = load_benchmark("table1")
+    argv = ["--tasks", "assembly-v3", "--methods", "stir2", "--seeds", "0", "--list"]
+    assert queue.main([*argv, "--steps", "100000", "--tag=-test-100k"]) == 0
+    assert capsys.readouterr().out.split() == [
+        "queued",
+        "assembly-v3",
+        "stir2-test-100k",
+        "seed",
+        "0",
+        "(100000",
+        "steps)",
+    ]
+    assert queue.main(argv) == 0
+    assert "(25000 steps)" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        queue.main([*argv, "--steps", "100000"])
+    assert "--steps should be >= 1 and come with a --tag" in capsys.readouterr().err
