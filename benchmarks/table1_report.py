@@ -65,8 +65,44 @@ HEAD = (
 )
 FEW_HEAD = (
     "The first 3 or 10 episodes of each task's 100-episode expert dataset (`--set demo_episodes=N`, the "
-    "`-3demos` / `-10demos` suffix), 25k steps; the same evaluation.\n"
+    "`-3demos` / `-10demos` suffix), 25k steps (a `-100k` suffix: 100k); the same evaluation. `-rel`: "
+    "the goal-relative features (`--env-option relative_features=true`); `-ln`: a LayerNorm critic.\n"
 )
+
+
+#: The few-demo glance's row order: BC alone, then the learners, each on the raw observation before the features.
+FEW_ROWS = ("bconly", "bconly-rel", "rlpd", "rlpd-rel", "r2", "r2-rel-ln", "stir2", "stir2-rel", "ibrl-rel")
+
+
+def few_demo_glance(records: list[RunRecord], demos: int) -> str:
+    """Mean final success (seeds) of the ``demos``-demo rows: one row per recipe, one column per task.
+
+    >>> from r2wrap.bench.results import RunRecord
+    >>> def rec(task, method, variant, rate):
+    ...     curve = [{"step": "0", "success_rate": "0"}, {"step": "25000", "success_rate": str(rate)}]
+    ...     return RunRecord("x", task, method, 0, {"variant": variant}, curve, True)
+    >>> print(few_demo_glance([rec("metaworld/assembly-v3", "stir2", "rel-3demos", 0.5),
+    ...                        rec("metaworld/assembly-v3", "bconly", "3demos", 0.25),
+    ...                        rec("metaworld/assembly-v3", "bconly", "10demos", 0.75)], 3))
+    | recipe (3 demos) | metaworld/assembly-v3 |
+    |---|---|
+    | `bconly` | 0.25 (1) |
+    | `stir2-rel` | 0.50 (1) |
+    """
+    by: dict[str, dict[str, list[float]]] = {}
+    for r in records:
+        label = run_label(r)
+        if demo_count(label) != demos:
+            continue
+        recipe = re.sub(rf"-{demos}demos(?=-|$)", "", label)
+        by.setdefault(recipe, {}).setdefault(r.task, []).append(r.rates[-1])
+    tasks = [t for t in FEW_DEMO_TASKS if any(t in cells for cells in by.values())]
+    rows = sorted(by, key=lambda x: (FEW_ROWS.index(x) if x in FEW_ROWS else len(FEW_ROWS), x))
+    lines = [f"| recipe ({demos} demos) | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+    for recipe in rows:
+        cells = [f"{sum(v) / len(v):.2f} ({len(v)})" if (v := by[recipe].get(t)) else "–" for t in tasks]
+        lines.append(f"| `{recipe}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def blocks(records: list[RunRecord]) -> dict[str, str]:
@@ -77,7 +113,10 @@ def blocks(records: list[RunRecord]) -> dict[str, str]:
         "glance": "Mean final success (seeds), the methods without probe settings:\n\n"
         + glance_table(main, order=METHODS, tasks=TASKS),
         "every": run_table(main, order=METHODS, tasks=TASKS),
-        "few-demo": FEW_HEAD + "\n" + run_table(few, order=METHODS, tasks=FEW_DEMO_TASKS),
+        "few-demo": FEW_HEAD
+        + "".join(f"\n{few_demo_glance(few, n)}\n" for n in sorted({demo_count(run_label(r)) for r in few} - {None}))
+        + "\nEvery run:\n\n"
+        + run_table(few, order=METHODS, tasks=FEW_DEMO_TASKS),
     }
 
 
@@ -101,10 +140,12 @@ def fill(text: str, generated: dict[str, str]) -> str:
 def demo_count(label: str) -> int | None:
     """The demo count of a few-demo row's label, else None.
 
-    >>> demo_count("stir2-rel-3demos"), demo_count("bconly-10demos"), demo_count("r2-rel-ln")
-    (3, 10, None)
+    >>> demo_count("stir2-rel-3demos"), demo_count("bconly-10demos"), demo_count("stir2-3demos-100k")
+    (3, 10, 3)
+    >>> demo_count("r2-rel-ln") is None
+    True
     """
-    m = re.search(r"-(\d+)demos$", label)
+    m = re.search(r"-(\d+)demos(?:-|$)", label)
     return int(m.group(1)) if m else None
 
 
