@@ -52,8 +52,9 @@ BUDGETS.update(PYBULLET_BUDGETS)
 TABLE1_TASKS = tuple(BUDGETS)
 #: Issue 12's few-demo tasks (IBRL's and MoDem's Meta-World set), run with ``--set demo_episodes=3
 #: --tag=-3demos`` (or 10). Their datasets are built, not shipped: ``bash benchmarks/hard_task_datasets.sh``.
-#: 25k steps, not the 100k of those papers: a 100k-step run takes about 20 minutes on one of the 2
-#: cores, and the 120 runs of the few-demo grid (4 tasks x 2 demo counts x 5 methods x 3 seeds) 40 hours.
+#: 25k steps, not the 100k of those papers: a 100k-step STIR² run took 31 minutes beside a second run
+#: (assembly, session 7), so the 120 runs of the few-demo grid (4 tasks x 2 demo counts x 5 methods x
+#: 3 seeds) would take about 30 hours on both cores. ``--steps 100000 --tag=...-100k`` runs one longer.
 FEW_DEMO_BUDGETS = {"assembly-v3": 25_000, "box-close-v3": 25_000, "coffee-push-v3": 25_000, "stick-pull-v3": 25_000}
 BUDGETS.update(FEW_DEMO_BUDGETS)
 METHODS = ("bconly", "sac", "demo", "bc", "fd", "sail", "r2", "stir2", "rlpd", "ibrl")
