@@ -75,34 +75,35 @@ FEW_ROWS = ("bconly", "bconly-rel", "rlpd", "rlpd-rel", "r2", "r2-rel-ln", "stir
 
 
 def few_demo_glance(records: list[RunRecord], demos: int) -> str:
-    """Mean final success (seeds) of the ``demos``-demo rows: one row per recipe, one column per task.
+    """Mean final success (seeds) of the ``demos``-demo rows at the few-demo budget: one row per recipe
+    (the label less its ``-<N>demos`` suffix), one column per task. Longer runs (``-100k``) are left to
+    the every-run table.
 
     >>> from r2wrap.bench.results import RunRecord
     >>> def rec(task, method, variant, rate):
     ...     curve = [{"step": "0", "success_rate": "0"}, {"step": "25000", "success_rate": str(rate)}]
     ...     return RunRecord("x", task, method, 0, {"variant": variant}, curve, True)
     >>> print(few_demo_glance([rec("metaworld/assembly-v3", "stir2", "rel-3demos", 0.5),
+    ...                        rec("metaworld/assembly-v3", "stir2", "rel-3demos-100k", 0.9),
     ...                        rec("metaworld/assembly-v3", "bconly", "3demos", 0.25),
     ...                        rec("metaworld/assembly-v3", "bconly", "10demos", 0.75)], 3))
-    | recipe (3 demos) | metaworld/assembly-v3 |
+    | recipe (3 demos) | metaworld/assembly-v3 (25k) |
     |---|---|
     | `bconly` | 0.25 (1) |
     | `stir2-rel` | 0.50 (1) |
     """
-    by: dict[str, dict[str, list[float]]] = {}
-    for r in records:
+    suffix = f"-{demos}demos"
+
+    def row(r: RunRecord) -> str | None:
         label = run_label(r)
-        if demo_count(label) != demos:
-            continue
-        recipe = re.sub(rf"-{demos}demos(?=-|$)", "", label)
-        by.setdefault(recipe, {}).setdefault(r.task, []).append(r.rates[-1])
-    tasks = [t for t in FEW_DEMO_TASKS if any(t in cells for cells in by.values())]
-    rows = sorted(by, key=lambda x: (FEW_ROWS.index(x) if x in FEW_ROWS else len(FEW_ROWS), x))
-    lines = [f"| recipe ({demos} demos) | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
-    for recipe in rows:
-        cells = [f"{sum(v) / len(v):.2f} ({len(v)})" if (v := by[recipe].get(t)) else "–" for t in tasks]
-        lines.append(f"| `{recipe}` | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        return label.removesuffix(suffix) if label.endswith(suffix) else None
+
+    return glance_table(records, order=FEW_ROWS, tasks=FEW_DEMO_TASKS, row=row, header=f"recipe ({demos} demos)")
+
+
+def demo_counts(records: list[RunRecord]) -> list[int]:
+    """The demo counts of the few-demo rows present, ascending."""
+    return sorted({n for r in records if (n := demo_count(run_label(r))) is not None})
 
 
 def blocks(records: list[RunRecord]) -> dict[str, str]:
@@ -114,7 +115,7 @@ def blocks(records: list[RunRecord]) -> dict[str, str]:
         + glance_table(main, order=METHODS, tasks=TASKS),
         "every": run_table(main, order=METHODS, tasks=TASKS),
         "few-demo": FEW_HEAD
-        + "".join(f"\n{few_demo_glance(few, n)}\n" for n in sorted({demo_count(run_label(r)) for r in few} - {None}))
+        + "".join(f"\n{few_demo_glance(few, n)}\n" for n in demo_counts(few))
         + "\nEvery run:\n\n"
         + run_table(few, order=METHODS, tasks=FEW_DEMO_TASKS),
     }
@@ -166,7 +167,7 @@ def plots(records: list[RunRecord]) -> list[Path]:
     chosen = [r for r in records if not r.settings and r.task not in FEW_DEMO_TASKS]
     out = plot_curves(chosen, RESULTS, reps=REPS, filename="{task}.png")
     few = [r for r in records if r.task in FEW_DEMO_TASKS]
-    for n in sorted({demo_count(run_label(r)) for r in few} - {None}):
+    for n in demo_counts(few):
         chosen = [r for r in few if demo_count(run_label(r)) == n]
         out += plot_curves(chosen, RESULTS, reps=REPS, filename=f"{{task}}-{n}demos.png", style=few_demo_style)
     reach = [r for r in records if r.task == "metaworld/reach-v3"]

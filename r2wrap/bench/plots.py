@@ -41,8 +41,10 @@ def line_colors(count: int) -> list[str]:
     """
     if count <= 10:
         return [f"C{i}" for i in range(count)]
+    from matplotlib.colors import to_hex
+
     cmap = _plt().get_cmap("tab20")
-    return [cmap(i % 20) for i in range(count)]
+    return [to_hex(cmap(i % 20)) for i in range(count)]
 
 
 def plot_curves(

@@ -9,7 +9,7 @@ import csv
 import io
 import itertools
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -437,9 +437,26 @@ def run_table(
     return "\n".join(lines)
 
 
-def glance_table(records: Sequence[RunRecord], *, order: Sequence[str] = (), tasks: Sequence[str] = ()) -> str:
+def _plain_row(record: RunRecord) -> str | None:
+    """The glance table's default row: the method, for a run without settings."""
+    return None if record.settings else run_label(record)
+
+
+def glance_table(
+    records: Sequence[RunRecord],
+    *,
+    order: Sequence[str] = (),
+    tasks: Sequence[str] = (),
+    row: Callable[[RunRecord], str | None] | None = None,
+    header: str = "method",
+) -> str:
     """One row per method (tagged recipes left out), one column per task with its budget: the mean
     final success rate over seeds and the number of seeds.
+
+    Note:
+        ``row(record)`` names a run's row, or returns None to leave it out (default: the method, for
+        runs without settings). Rows follow ``order``, then the others by name; the columns ``tasks``,
+        then the others in first-appearance order.
 
     Example:
         >>> curve = [{"step": "0", "success_rate": "0"}, {"step": "15000", "success_rate": "0.5"}]
@@ -447,15 +464,24 @@ def glance_table(records: Sequence[RunRecord], *, order: Sequence[str] = (), tas
         | method | t (15k) |
         |---|---|
         | `r2` | 0.50 (2) |
+        >>> tagged = RunRecord("b", "t", "r2", 0, {"variant": "x"}, curve, True)
+        >>> print(glance_table([tagged], row=run_label, header="recipe"))
+        | recipe | t (15k) |
+        |---|---|
+        | `r2-x` | 0.50 (1) |
     """
-    plain = [r for r in records if not r.settings]
-    by = _ordered(plain, order, tasks)
-    cols = list(by)
-    methods = list(dict.fromkeys(label for t in cols for label in by[t]))
-    methods.sort(key=lambda m: list(order).index(m) if m in order else len(order))
+    name_of = row if row is not None else _plain_row
+    by: dict[str, dict[str, list[RunRecord]]] = {}
+    for r in records:
+        if (name := name_of(r)) is not None:
+            by.setdefault(r.task, {}).setdefault(name, []).append(r)
+    cols = sorted(by, key=lambda t: list(tasks).index(t) if t in tasks else len(tasks))
+    names = sorted(
+        {n for t in cols for n in by[t]}, key=lambda m: (list(order).index(m) if m in order else len(order), m)
+    )
     budget = {t: max(r.steps[-1] for runs in by[t].values() for r in runs) for t in cols}
-    lines = ["| method | " + " | ".join(f"{t} ({_k(budget[t])})" for t in cols) + " |", "|---|" + "---|" * len(cols)]
-    for m in methods:
+    lines = [f"| {header} | " + " | ".join(f"{t} ({_k(budget[t])})" for t in cols) + " |", "|---|" + "---|" * len(cols)]
+    for m in names:
         cells = []
         for t in cols:
             runs = by[t].get(m)
