@@ -101,6 +101,69 @@ def few_demo_glance(records: list[RunRecord], demos: int) -> str:
     return glance_table(records, order=FEW_ROWS, tasks=FEW_DEMO_TASKS, row=row, header=f"recipe ({demos} demos)")
 
 
+#: The few-demo goal's families (issue 12): BC alone, RLPD, and the methods that write R² labels.
+GOAL_FAMILIES = {"BC alone": ("bconly",), "rlpd": ("rlpd",), "best R² method": ("r2", "stir2", "ibrl")}
+#: The goal's margin over BC alone.
+GOAL_MARGIN = 0.20
+
+
+def _best_row(records: list[RunRecord], suffix: str, methods: tuple[str, ...]) -> tuple[str, list[float]] | None:
+    """The row (label less ``suffix``) of ``methods`` with the highest mean final success, and its seeds' finals."""
+    rows: dict[str, list[float]] = {}
+    for r in records:
+        label = run_label(r)
+        if r.method in methods and label.endswith(suffix):
+            rows.setdefault(label.removesuffix(suffix), []).append(r.rates[-1])
+    if not rows:
+        return None
+    return max(rows.items(), key=lambda kv: (sum(kv[1]) / len(kv[1]), -len(kv[1])))
+
+
+def few_demo_goal(records: list[RunRecord], demos: int) -> str:
+    """Issue 12's few-demo goal per task: the best R² method (``r2``, ``stir2``, ``ibrl``, any recipe) at
+    or above the best BC-alone row + 0.20 and the best ``rlpd`` row, means over the seeds at the few-demo
+    budget, each cell with its row and every seed's final success.
+
+    >>> from r2wrap.bench.results import RunRecord
+    >>> def rec(method, variant, seed, rate):
+    ...     curve = [{"step": "0", "success_rate": "0"}, {"step": "25000", "success_rate": str(rate)}]
+    ...     return RunRecord("x", "metaworld/box-close-v3", method, seed, {"variant": variant}, curve, True)
+    >>> print(few_demo_goal([rec("bconly", "3demos", 0, 0.3), rec("bconly", "rel-3demos", 0, 0.2),
+    ...                      rec("rlpd", "rel-3demos", 0, 0.0), rec("stir2", "rel-3demos", 0, 0.5),
+    ...                      rec("stir2", "rel-3demos", 1, 0.6), rec("r2", "rel-ln-3demos", 0, 0.1)], 3))
+    | task (3 demos, 25k) | BC alone | rlpd | best R² method | ≥ BC alone + .20 and ≥ rlpd |
+    |---|---|---|---|---|
+    | metaworld/box-close-v3 | .30 `bconly` [.30] | .00 `rlpd-rel` [.00] | .55 `stir2-rel` [.50 .60] | met |
+    """
+    suffix = f"-{demos}demos"
+    head = " | ".join(GOAL_FAMILIES)
+    lines = [
+        f"| task ({demos} demos, 25k) | {head} | ≥ BC alone + {GOAL_MARGIN:.2f} and ≥ rlpd |".replace("0.", "."),
+        "|---|" + "---|" * (len(GOAL_FAMILIES) + 1),
+    ]
+    for task in FEW_DEMO_TASKS:
+        runs = [r for r in records if r.task == task]
+        best = {name: _best_row(runs, suffix, methods) for name, methods in GOAL_FAMILIES.items()}
+        if all(b is None for b in best.values()):
+            continue
+
+        def cell(b: tuple[str, list[float]] | None) -> str:
+            if b is None:
+                return "–"
+            seeds = " ".join(f"{v:.2f}".replace("0.", ".", 1) for v in b[1])
+            return f"{sum(b[1]) / len(b[1]):.2f}".replace("0.", ".", 1) + f" `{b[0]}` [{seeds}]"
+
+        bc, rl, r2 = (best[name] for name in GOAL_FAMILIES)
+        if bc is None or rl is None or r2 is None:
+            verdict = "not measured"
+        else:
+            mean = {k: sum(v[1]) / len(v[1]) for k, v in (("bc", bc), ("rl", rl), ("r2", r2))}
+            met = mean["r2"] >= mean["bc"] + GOAL_MARGIN - 1e-9 and mean["r2"] >= mean["rl"]
+            verdict = "met" if met else "not met"
+        lines.append(f"| {task} | " + " | ".join(cell(b) for b in (bc, rl, r2)) + f" | {verdict} |")
+    return "\n".join(lines)
+
+
 def demo_counts(records: list[RunRecord]) -> list[int]:
     """The demo counts of the few-demo rows present, ascending."""
     return sorted({n for r in records if (n := demo_count(run_label(r))) is not None})
@@ -116,6 +179,9 @@ def blocks(records: list[RunRecord]) -> dict[str, str]:
         "every": run_table(main, order=METHODS, tasks=TASKS),
         "few-demo": FEW_HEAD
         + "".join(f"\n{few_demo_glance(few, n)}\n" for n in demo_counts(few))
+        + "\nThe goal (issue 12: the best R² method at or above BC alone + .20 and `rlpd`), each family's best "
+        "row by mean final success, the seeds' finals in brackets:\n"
+        + "".join(f"\n{few_demo_goal(few, n)}\n" for n in demo_counts(few))
         + "\nEvery run:\n\n"
         + run_table(few, order=METHODS, tasks=FEW_DEMO_TASKS),
     }

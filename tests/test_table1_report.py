@@ -172,3 +172,30 @@ def test_line_colors_do_not_repeat_up_to_20_rows() -> None:
     from r2wrap.bench.plots import line_colors
 
     assert len(set(line_colors(11))) == 11 and len(set(line_colors(20))) == 20
+
+
+def test_few_demo_goal_takes_each_familys_best_row_by_seed_mean_and_judges_it() -> None:
+    report = _report()
+    task, other = "metaworld/assembly-v3", "metaworld/stick-pull-v3"
+    recs = [
+        _rec(task, "bconly", 0, [0.0, 0.5], variant="3demos"),
+        _rec(task, "bconly", 0, [0.0, 0.7], variant="rel-3demos"),
+        _rec(task, "bconly", 1, [0.0, 0.5], variant="rel-3demos"),  # rel: mean .60, the best BC row
+        _rec(task, "rlpd", 0, [0.0, 0.1], variant="rel-3demos"),
+        _rec(task, "stir2", 0, [0.0, 0.9], variant="rel-3demos"),
+        _rec(task, "stir2", 1, [0.0, 0.7], variant="rel-3demos"),  # .80 = BC + .20: met, at the edge
+        _rec(task, "stir2", 0, [0.0, 1.0], variant="rel-3demos-100k"),  # another budget: left out
+        _rec(task, "r2", 0, [0.0, 1.0], variant="rel-10demos"),  # another demo count: left out
+        _rec(other, "bconly", 0, [0.0, 0.8], variant="3demos"),
+        _rec(other, "stir2", 0, [0.0, 0.9], variant="rel-3demos"),  # no rlpd row on this task
+    ]
+    lines = report.few_demo_goal(recs, 3).splitlines()
+    assert lines[2] == (
+        f"| {task} | .60 `bconly-rel` [.70 .50] | .10 `rlpd-rel` [.10] | .80 `stir2-rel` [.90 .70] | met |"
+    )
+    assert lines[3].endswith("| – | .90 `stir2-rel` [.90] | not measured |")
+    recs[5] = _rec(task, "stir2", 1, [0.0, 0.6], variant="rel-3demos")  # .75 < .80
+    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("[.90 .60] | not met |")
+    recs[3] = _rec(task, "rlpd", 0, [0.0, 0.95], variant="rel-3demos")  # beats BC + .20 but not rlpd
+    recs[5] = _rec(task, "stir2", 1, [0.0, 0.9], variant="rel-3demos")
+    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met |")
