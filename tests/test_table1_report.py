@@ -199,3 +199,10 @@ def test_few_demo_goal_takes_each_familys_best_row_by_seed_mean_and_judges_it() 
     recs[3] = _rec(task, "rlpd", 0, [0.0, 0.95], variant="rel-3demos")  # beats BC + .20 but not rlpd
     recs[5] = _rec(task, "stir2", 1, [0.0, 0.9], variant="rel-3demos")
     assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met |")
+
+
+def test_doctests() -> None:
+    import doctest
+
+    result = doctest.testmod(_report(), optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
