@@ -71,7 +71,18 @@ FEW_HEAD = (
 
 
 #: The few-demo glance's row order: BC alone, then the learners, each on the raw observation before the features.
-FEW_ROWS = ("bconly", "bconly-rel", "rlpd", "rlpd-rel", "r2", "r2-rel-ln", "stir2", "stir2-rel", "ibrl-rel")
+FEW_ROWS = (
+    "bconly",
+    "bconly-rel",
+    "rlpd",
+    "rlpd-rel",
+    "r2",
+    "r2-rel-ln",
+    "stir2",
+    "stir2-rel",
+    "ibrl-rel",
+    "ibrl-rel-bc20k",
+)
 
 
 def few_demo_glance(records: list[RunRecord], demos: int) -> str:

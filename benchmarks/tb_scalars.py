@@ -7,9 +7,9 @@ markdown table with one row per window, and writes it to ``--out`` when given. E
 two proposals IBRL's critics take (``train/bc_chosen``: the share of collected actions that were the BC
 policy's; ``train/bc_chosen_target``: the share of TD-target rows that bootstrapped from it):
 
-    python benchmarks/tb_scalars.py runs/table1/coffee-push-v3/ibrl-rel-3demos-seed0 \\
-        --tags train/bc_chosen,train/bc_chosen_target,train/ent_coef \\
-        --out benchmarks/results/table1/ibrl-choices-coffee-push-v3.md
+    python benchmarks/tb_scalars.py runs/table1/*/ibrl-rel*-3demos-seed0 \\
+        --tags train/bc_chosen,train/bc_chosen_target,train/bc_pretrain_loss,train/ent_coef \\
+        --out benchmarks/results/table1/ibrl-choices.md
 """
 
 from __future__ import annotations
