@@ -222,24 +222,19 @@ TB_TAGS = ("train/actor_sac_loss", "train/bc_term", "train/critic_loss", "train/
 
 def tensorboard_columns(steps: list[int]) -> dict[int, dict[str, float]]:
     """The TensorBoard scalars of the run, averaged over the SNAP_EVERY steps before each snapshot."""
+    from r2wrap.bench.tensorboard import read_scalars, window_means
+
+    tags = (*TB_TAGS, "rollout/success_rate")
     try:
-        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-    except ImportError:
+        points = read_scalars(RUN_DIR, tags)
+    except (ImportError, FileNotFoundError):
         return {}
-    files = sorted((RUN_DIR / "tensorboard").glob("*/events.out.tfevents.*"))
-    if not files:
-        return {}
-    ea = EventAccumulator(str(files[0].parent))
-    ea.Reload()
-    tags = set(ea.Tags()["scalars"])
     out: dict[int, dict[str, float]] = {s: {} for s in steps}
-    for tag in (*TB_TAGS, "rollout/success_rate"):
-        if tag not in tags:
+    for tag in tags:
+        if not points[tag]:
             continue
-        events = [(e.step, e.value) for e in ea.Scalars(tag)]
-        for s in steps:
-            window = [v for t, v in events if s - SNAP_EVERY < t <= s]
-            out[s]["tb_" + tag.split("/")[1]] = float(np.mean(window)) if window else float("nan")
+        for s, mean in zip(steps, window_means(points[tag], steps, SNAP_EVERY), strict=True):
+            out[s]["tb_" + tag.split("/")[1]] = float(mean)
     return out
 
 

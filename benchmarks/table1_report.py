@@ -23,11 +23,14 @@ within 0.05 of its value at the last evaluation.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from r2wrap.baselines.registry import METHODS
 from r2wrap.bench.plots import plot_curves
-from r2wrap.bench.results import RunRecord, collect_runs, glance_table, run_label, run_table
+from r2wrap.bench.results import RunRecord, collect_runs, glance_table, group_records, run_label, run_table
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results" / "table1"
@@ -103,13 +106,26 @@ def few_demo_glance(records: list[RunRecord], demos: int) -> str:
     | `bconly` | 0.25 (1) |
     | `stir2-rel` | 0.50 (1) |
     """
+    row = few_demo_row(demos)
+    return glance_table(records, order=FEW_ROWS, tasks=FEW_DEMO_TASKS, row=row, header=f"recipe ({demos} demos)")
+
+
+def few_demo_row(demos: int) -> Callable[[RunRecord], str | None]:
+    """The few-demo tables' row namer: a ``demos``-demo run's label less its ``-<N>demos`` suffix, else None
+    (other demo counts, and longer runs such as ``-3demos-100k``).
+
+    >>> from r2wrap.bench.results import RunRecord
+    >>> name = few_demo_row(3)
+    >>> [name(RunRecord("x", "t", "stir2", 0, {"variant": v})) for v in ("rel-3demos", "3demos-100k", "10demos")]
+    ['stir2-rel', None, None]
+    """
     suffix = f"-{demos}demos"
 
     def row(r: RunRecord) -> str | None:
         label = run_label(r)
         return label.removesuffix(suffix) if label.endswith(suffix) else None
 
-    return glance_table(records, order=FEW_ROWS, tasks=FEW_DEMO_TASKS, row=row, header=f"recipe ({demos} demos)")
+    return row
 
 
 #: The few-demo goal's families (issue 12): BC alone, RLPD, and the methods that write R² labels.
@@ -118,16 +134,9 @@ GOAL_FAMILIES = {"BC alone": ("bconly",), "rlpd": ("rlpd",), "best R² method": 
 GOAL_MARGIN = 0.20
 
 
-def _best_row(records: list[RunRecord], suffix: str, methods: tuple[str, ...]) -> tuple[str, list[float]] | None:
-    """The row (label less ``suffix``) of ``methods`` with the highest mean final success, and its seeds' finals."""
-    rows: dict[str, list[float]] = {}
-    for r in records:
-        label = run_label(r)
-        if r.method in methods and label.endswith(suffix):
-            rows.setdefault(label.removesuffix(suffix), []).append(r.rates[-1])
-    if not rows:
-        return None
-    return max(rows.items(), key=lambda kv: (sum(kv[1]) / len(kv[1]), -len(kv[1])))
+def _frac(x: float) -> str:
+    """``.30``, ``1.00``: a success rate as the tables write it."""
+    return f"{x:.2f}".removeprefix("0")
 
 
 def few_demo_goal(records: list[RunRecord], demos: int) -> str:
@@ -146,32 +155,29 @@ def few_demo_goal(records: list[RunRecord], demos: int) -> str:
     |---|---|---|---|---|
     | metaworld/box-close-v3 | .30 `bconly` [.30] | .00 `rlpd-rel` [.00] | .55 `stir2-rel` [.50 .60] | met |
     """
-    suffix = f"-{demos}demos"
-    head = " | ".join(GOAL_FAMILIES)
+    row = few_demo_row(demos)
+    by = group_records([r for r in records if r.task in FEW_DEMO_TASKS and row(r) is not None])
+    budget = max((r.steps[-1] for runs in by.values() for rs in runs.values() for r in rs), default=0)
     lines = [
-        f"| task ({demos} demos, 25k) | {head} | ≥ BC alone + {GOAL_MARGIN:.2f} and ≥ rlpd |".replace("0.", "."),
+        f"| task ({demos} demos, {budget // 1000}k) | "
+        + " | ".join(GOAL_FAMILIES)
+        + f" | ≥ BC alone + {_frac(GOAL_MARGIN)} and ≥ rlpd |",
         "|---|" + "---|" * (len(GOAL_FAMILIES) + 1),
     ]
-    for task in FEW_DEMO_TASKS:
-        runs = [r for r in records if r.task == task]
-        best = {name: _best_row(runs, suffix, methods) for name, methods in GOAL_FAMILIES.items()}
-        if all(b is None for b in best.values()):
-            continue
-
-        def cell(b: tuple[str, list[float]] | None) -> str:
-            if b is None:
-                return "–"
-            seeds = " ".join(f"{v:.2f}".replace("0.", ".", 1) for v in b[1])
-            return f"{sum(b[1]) / len(b[1]):.2f}".replace("0.", ".", 1) + f" `{b[0]}` [{seeds}]"
-
-        bc, rl, r2 = (best[name] for name in GOAL_FAMILIES)
+    for task in (t for t in FEW_DEMO_TASKS if t in by):
+        best: list[tuple[str, list[float]] | None] = []
+        for methods in GOAL_FAMILIES.values():
+            rows = {row(rs[0]): [r.rates[-1] for r in rs] for rs in by[task].values() if rs[0].method in methods}
+            best.append(max(rows.items(), key=lambda kv: float(np.mean(kv[1]))) if rows else None)
+        cells = ["–" if b is None else f"{_frac(np.mean(b[1]))} `{b[0]}` [{' '.join(map(_frac, b[1]))}]" for b in best]
+        bc, rl, r2 = best
         if bc is None or rl is None or r2 is None:
             verdict = "not measured"
-        else:
-            mean = {k: sum(v[1]) / len(v[1]) for k, v in (("bc", bc), ("rl", rl), ("r2", r2))}
-            met = mean["r2"] >= mean["bc"] + GOAL_MARGIN - 1e-9 and mean["r2"] >= mean["rl"]
+        else:  # 1e-9: a mean exactly at BC + .20 meets the goal despite float rounding
+            r2_mean = float(np.mean(r2[1]))
+            met = r2_mean >= np.mean(bc[1]) + GOAL_MARGIN - 1e-9 and r2_mean >= np.mean(rl[1])
             verdict = "met" if met else "not met"
-        lines.append(f"| {task} | " + " | ".join(cell(b) for b in (bc, rl, r2)) + f" | {verdict} |")
+        lines.append(f"| {task} | " + " | ".join(cells) + f" | {verdict} |")
     return "\n".join(lines)
 
 

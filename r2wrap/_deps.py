@@ -13,6 +13,7 @@ _EXTRA_OF = {
     "tqdm": "sb3",
     "matplotlib": "sb3",
     "yaml": "sb3",
+    "tensorboard": "sb3",
     "minari": "minari",
     "h5py": "minari",
     "metaworld": "metaworld",
