@@ -7,7 +7,8 @@ each task), 95 % percentile intervals.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -22,9 +23,23 @@ __all__ = ["REPS", "aggregates", "curve_band", "improvement_probabilities", "per
 REPS = 2000
 
 
-def _rng(seed: int) -> np.random.RandomState:
-    # rliable (through arch) takes a legacy RandomState
-    return np.random.RandomState(seed)
+@contextmanager
+def _seeded(seed: int) -> Iterator[np.random.RandomState]:
+    """A legacy ``RandomState`` for arch, with numpy's global generator seeded alike for the call.
+
+    Note:
+        rliable 1.2.0's ``StratifiedBootstrap.update_indices`` (and its independent-samples and
+        task-bootstrap variants) draws the resampled runs with the global ``np.random.choice``, not
+        with the ``random_state`` it is given: without this a band depended on whatever had drawn
+        from the global generator before, and a report's PNGs differed between processes. The
+        caller's global state is put back afterwards.
+    """
+    saved = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield np.random.RandomState(seed)
+    finally:
+        np.random.set_state(saved)
 
 
 def aggregates(scores: Mapping[str, np.ndarray], *, reps: int = REPS, seed: int = 0) -> dict[str, dict[str, float]]:
@@ -45,7 +60,8 @@ def aggregates(scores: Mapping[str, np.ndarray], *, reps: int = REPS, seed: int 
     def both(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, 1.0)])
 
-    point, ci = rly.get_interval_estimates(dict(scores), both, reps=reps, random_state=_rng(seed))
+    with _seeded(seed) as rng:
+        point, ci = rly.get_interval_estimates(dict(scores), both, reps=reps, random_state=rng)
     return {
         g: {
             "iqm": float(point[g][0]),
@@ -78,20 +94,20 @@ def improvement_probabilities(
     pairs = {g: (scores[g], scores[baseline]) for g in scores if g != baseline}
     if not pairs:
         return {}
-    point, ci = rly.get_interval_estimates(
-        pairs, metrics.probability_of_improvement, reps=reps, random_state=_rng(seed)
-    )
+    with _seeded(seed) as rng:
+        point, ci = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps, random_state=rng)
     return {g: (float(np.ravel(point[g])[0]), float(np.ravel(ci[g])[0]), float(np.ravel(ci[g])[1])) for g in pairs}
 
 
 def performance_profiles(
-    scores: Mapping[str, np.ndarray], taus: np.ndarray | None = None, *, reps: int = REPS
+    scores: Mapping[str, np.ndarray], taus: np.ndarray | None = None, *, reps: int = REPS, seed: int = 0
 ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
     """rliable's score-distribution profiles: the fraction of runs scoring above each τ, with CIs."""
     rly, _, _ = load()
     _check(scores)
     t = np.linspace(0.0, 1.0, 21) if taus is None else np.asarray(taus, dtype=float)
-    profiles, cis = rly.create_performance_profile(dict(scores), t, reps=reps)
+    with _seeded(seed):  # rliable's profile bootstrap takes no random state at all
+        profiles, cis = rly.create_performance_profile(dict(scores), t, reps=reps)
     return t, profiles, cis
 
 
@@ -116,7 +132,8 @@ def curve_band(rates: np.ndarray, *, reps: int = REPS, seed: int = 0) -> tuple[n
     def mean_per_eval(s: np.ndarray) -> np.ndarray:
         return np.mean(s[:, 0, :], axis=0)
 
-    point, ci = rly.get_interval_estimates(cube, mean_per_eval, reps=reps, random_state=_rng(seed))
+    with _seeded(seed) as rng:
+        point, ci = rly.get_interval_estimates(cube, mean_per_eval, reps=reps, random_state=rng)
     return point["c"], ci["c"][0], ci["c"][1]
 
 

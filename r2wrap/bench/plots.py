@@ -24,6 +24,7 @@ def _plt() -> Any:
 
 
 def _save(fig: Any, path: Path, **kwargs: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}.png")
     fig.savefig(tmp, **kwargs)
     _plt().close(fig)
