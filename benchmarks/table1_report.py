@@ -142,7 +142,8 @@ def _frac(x: float) -> str:
 def few_demo_goal(records: list[RunRecord], demos: int) -> str:
     """Issue 12's few-demo goal per task: the best R² method (``r2``, ``stir2``, ``ibrl``, any recipe) at
     or above the best BC-alone row + 0.20 and the best ``rlpd`` row, means over the seeds at the few-demo
-    budget, each cell with its row and every seed's final success.
+    budget, each cell with its row and every seed's final success. Where BC alone is above 0.80 no
+    success rate can meet it, and the verdict says so.
 
     >>> from r2wrap.bench.results import RunRecord
     >>> def rec(method, variant, seed, rate):
@@ -177,6 +178,8 @@ def few_demo_goal(records: list[RunRecord], demos: int) -> str:
             r2_mean = float(np.mean(r2[1]))
             met = r2_mean >= np.mean(bc[1]) + GOAL_MARGIN - 1e-9 and r2_mean >= np.mean(rl[1])
             verdict = "met" if met else "not met"
+            if not met and np.mean(bc[1]) + GOAL_MARGIN > 1.0 + 1e-9:
+                verdict = f"not met: out of reach, BC alone + {_frac(GOAL_MARGIN)} > 1"
         lines.append(f"| {task} | " + " | ".join(cells) + f" | {verdict} |")
     return "\n".join(lines)
 

@@ -199,6 +199,11 @@ def test_few_demo_goal_takes_each_familys_best_row_by_seed_mean_and_judges_it() 
     recs[3] = _rec(task, "rlpd", 0, [0.0, 0.95], variant="rel-3demos")  # beats BC + .20 but not rlpd
     recs[5] = _rec(task, "stir2", 1, [0.0, 0.9], variant="rel-3demos")
     assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met |")
+    recs[1] = _rec(task, "bconly", 0, [0.0, 1.0], variant="rel-3demos")
+    recs[2] = _rec(task, "bconly", 1, [0.0, 0.9], variant="rel-3demos")  # .95: no rate reaches 1.15
+    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met: out of reach, BC alone + .20 > 1 |")
+    recs[2] = _rec(task, "bconly", 1, [0.0, 0.6], variant="rel-3demos")  # .80 + .20 = 1: still reachable
+    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met |")
 
 
 def test_doctests() -> None:
