@@ -1,0 +1,81 @@
+"""benchmarks/few_demo_values.py: the critics' value of the actor's actions beside the labels' own value."""
+
+from __future__ import annotations
+
+import doctest
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tests._scripts import load_benchmark
+
+
+def test_doctests() -> None:
+    result = doctest.testmod(load_benchmark("few_demo_values"))
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_labels_value_matches_a_loop_over_the_episodes() -> None:
+    fdv = load_benchmark("few_demo_values")
+    lengths, R, b, L, g = [7, 2, 4], 100.0, 3.0, 2, 0.9
+    returns = []
+    for n in lengths:
+        rewards = [0.0] * n
+        rewards[-1] = R
+        for t in range(max(0, n - 1 - L), n - 1):  # the L non-final steps before the success
+            rewards[t] += b
+        acc = 0.0
+        for r in reversed(rewards):
+            acc = r + g * acc
+            returns.append(acc)
+    assert fdv.labels_value(lengths, success_reward=R, bonus=b, horizon=L, gamma=g) == pytest.approx(np.mean(returns))
+
+
+def _run(root: Path, method: str, hyper: dict[str, object], complete: bool) -> Path:
+    from torch.utils.tensorboard import SummaryWriter
+
+    run = root / "assembly-v3" / f"{method}-seed0"
+    writer = SummaryWriter(str(run / "tensorboard" / "sb3_1"))
+    for step in range(1000, 11000, 1000):  # the last 5000 steps: 6000..10000
+        writer.add_scalar("train/actor_loss", -float(step) / 100, step)
+        writer.add_scalar("train/ent_coef", 0.1, step)
+        writer.add_scalar("rollout/success_rate", 0.0, step)
+    writer.close()
+    base = {"success_reward": 100.0, "horizon": 1, "gamma": 0.5, "bonus": 10.0, "demo_fraction": 0.5}
+    options = {"method": method, "demos": "some/dataset", "demo_episodes": 2}
+    (run / "config.yaml").write_text(yaml.safe_dump({"options": options, "resolved_hyper": {**base, **hyper}}))
+    (run / "summary.json").write_text(json.dumps({"complete": complete}))
+    return run
+
+
+def test_a_row_per_run_with_the_labels_the_learner_trains_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    fdv = load_benchmark("few_demo_values")
+    monkeypatch.setattr(fdv, "_demo_lengths", lambda dataset_id, episodes: [3] * episodes)
+    r2 = _run(tmp_path / "a", "r2", {}, complete=True)
+    rlpd = _run(tmp_path / "b", "rlpd", {"r2_labels": False}, complete=False)
+    stir2 = _run(tmp_path / "c", "stir2", {}, complete=True)
+    out = tmp_path / "out.md"
+    assert fdv.main([str(r2), str(rlpd), str(stir2), "--out", str(out)]) == 0
+    rows = [line for line in out.read_text().splitlines() if line.startswith("| assembly")]
+    # r2: rewards 0, 10, 100 under b = 10: returns 30, 60, 100 (mean 63.33), half the batch;
+    # -actor_loss over the last 5000 steps (6000..10000) = 80
+    assert rows[0] == "| assembly-v3/r2-seed0 | 2 | b = 10.0 | 31.7 (0.50 × 63.3) | 80.0 | 0.100 | 0.00 |"
+    # rlpd trains on the env's rewards: 25, 50, 100 (mean 58.33); its run is not finished
+    assert rows[1].startswith(
+        "| assembly-v3/rlpd-seed0 (unfinished, at 10000 steps) | 2 | b = 0.0 | 29.2 (0.50 × 58.3)"
+    )
+    # STIR²'s actor loss holds a BC term: no value read from it
+    assert rows[2].split(" | ")[4] == "–"
+
+
+def test_a_folder_without_a_log_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    fdv = load_benchmark("few_demo_values")
+    monkeypatch.setattr(fdv, "_demo_lengths", lambda dataset_id, episodes: [3])
+    run = _run(tmp_path, "r2", {}, complete=True)
+    for f in (run / "tensorboard").rglob("events*"):
+        f.unlink()
+    with pytest.raises(SystemExit, match="no TensorBoard event file"):
+        fdv.main([str(run)])
