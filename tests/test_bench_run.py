@@ -174,6 +174,12 @@ def test_a_crashing_run_is_retried_once_then_reported_and_the_rest_finishes(tmp_
     assert summary["complete"] and summary["sessions"] == 2  # resumed from its checkpoint at step 20
 
 
+def _default_sigint() -> None:
+    # a suite started in the background (`make test &`) runs with SIGINT ignored, and a child inherits that:
+    # the driver must get Ctrl-C's default disposition back for the test to mean anything
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_mid_grid_stops_cleanly_and_a_rerun_resumes_without_repeating_finished_runs(
     tmp_path: Path, pool: Any
 ) -> None:
@@ -187,7 +193,9 @@ def test_ctrl_c_mid_grid_stops_cleanly_and_a_rerun_resumes_without_repeating_fin
     first, second = out / "test_bench_run-CoinEnv/r2-seed0", out / "test_bench_run-CoinEnv/r2-seed1"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), str(ROOT)]))
     cmd = [sys.executable, "-m", "r2wrap.cli.main", "bench", "run", str(path), "--jobs", "1", "--out", str(out)]
-    proc = subprocess.Popen([*cmd, "--no-progress"], env=env, cwd=tmp_path, start_new_session=True)
+    proc = subprocess.Popen(
+        [*cmd, "--no-progress"], env=env, cwd=tmp_path, start_new_session=True, preexec_fn=_default_sigint
+    )
     # start_new_session: the driver leads its own group, so the signal reaches it and its workers only
     deadline = time.time() + 120
     try:
