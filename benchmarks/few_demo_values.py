@@ -33,30 +33,35 @@ from r2wrap.bench.tensorboard import read_scalars, window_means
 NO_BC_TERM = ("r2", "rlpd", "sac", "demo")
 
 
-def labels_value(lengths: list[int], *, success_reward: float, bonus: float, horizon: int, gamma: float) -> float:
-    """The mean over the demo rows of the discounted return-to-go, every episode a success at its last step.
+def labels_value(episodes: list[Any], *, success_reward: float, bonus: float, horizon: int, gamma: float) -> float:
+    """The mean over the demo rows of the discounted return-to-go under the rewards the learner trains on.
 
-    >>> labels_value([3], success_reward=100.0, bonus=10.0, horizon=1, gamma=0.5)  # rewards 0, 10, 100: 30, 60, 100
+    The rewards are :func:`r2wrap.datasets.to_transitions`' (R² labels when ``bonus`` > 0, the episodes'
+    own when 0), the returns :func:`r2wrap.baselines._buffers.discounted_returns`'.
+
+    >>> from types import SimpleNamespace
+    >>> ep = SimpleNamespace(observations=np.zeros((4, 1)), actions=np.zeros((3, 1)),
+    ...     rewards=np.array([0.0, 0.0, 100.0]), terminations=np.array([False, False, True]),
+    ...     truncations=np.zeros(3, dtype=bool))
+    >>> labels_value([ep], success_reward=100.0, bonus=10.0, horizon=1, gamma=0.5)  # rewards 0, 10, 100: 30, 60, 100
     63.333333333333336
     """
-    from r2wrap.relabel import relabel_rewards
+    from r2wrap.datasets import to_transitions
 
-    sizes = np.asarray(lengths, dtype=np.int64)
-    rewards = np.zeros(int(sizes.sum()))
-    rewards[np.cumsum(sizes) - 1] = success_reward
-    labelled = relabel_rewards(rewards, np.ones(len(sizes), dtype=bool), horizon, bonus, lengths=sizes)
-    return float(discounted_returns(labelled, sizes, gamma).mean())
+    t = to_transitions(episodes, horizon=horizon, bonus=bonus, gamma=gamma, success_reward=success_reward, verify=False)
+    return float(discounted_returns(t.rewards, t.lengths, gamma).mean())
 
 
 def _config(run: Path) -> dict[str, Any]:
     return yaml.safe_load((run / "config.yaml").read_text())
 
 
-def _demo_lengths(dataset_id: str, episodes: int) -> list[int]:
+def _demo_episodes(dataset_id: str, episodes: int) -> list[Any]:
+    """The run's demos: the dataset's first ``episodes`` episodes, as ``--set demo_episodes=`` takes them."""
     from r2wrap.datasets import load
 
     ds = load(dataset_id)
-    return [len(e.actions) for e in ds.iterate_episodes(range(min(episodes, ds.total_episodes)))]
+    return list(ds.iterate_episodes(range(min(episodes, ds.total_episodes))))
 
 
 def _bonus(method: str, hyper: dict[str, Any]) -> float:
@@ -75,10 +80,10 @@ def run_row(run: Path, last: int) -> list[str]:
     cfg = _config(run)
     opts, hyper = cfg["options"], cfg["resolved_hyper"]
     method = opts["method"]
-    lengths = _demo_lengths(opts["demos"], int(opts["demo_episodes"]))
+    episodes = _demo_episodes(opts["demos"], int(opts["demo_episodes"]))
     bonus = _bonus(method, hyper)
     value = labels_value(
-        lengths,
+        episodes,
         success_reward=float(hyper["success_reward"]),
         bonus=bonus,
         horizon=int(hyper["horizon"]),
@@ -97,7 +102,7 @@ def run_row(run: Path, last: int) -> list[str]:
         complete = False
     return [
         f"{run.parent.name}/{run.name}" + ("" if complete else f" (unfinished, at {end[0]} steps)"),
-        str(len(lengths)),
+        str(len(episodes)),
         f"b = {bonus:.1f}",
         f"{fraction * value:.1f} ({fraction:.2f} × {value:.1f})",
         critic,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import doctest
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,20 +19,41 @@ def test_doctests() -> None:
     assert result.attempted > 0 and result.failed == 0
 
 
+def _episode(n: int, success: bool, reward: float = 100.0) -> SimpleNamespace:
+    """A demo episode of n steps, ending in a success (reward R, terminated) or cut by the time limit."""
+    rewards = np.zeros(n)
+    rewards[-1] = reward if success else 0.0
+    ends = np.zeros(n, dtype=bool)
+    ends[-1] = True
+    return SimpleNamespace(
+        observations=np.zeros((n + 1, 2)),
+        actions=np.zeros((n, 1)),
+        rewards=rewards,
+        terminations=ends if success else np.zeros(n, dtype=bool),
+        truncations=np.zeros(n, dtype=bool) if success else ends,
+    )
+
+
 def test_labels_value_matches_a_loop_over_the_episodes() -> None:
     fdv = load_benchmark("few_demo_values")
-    lengths, R, b, L, g = [7, 2, 4], 100.0, 3.0, 2, 0.9
+    shape, R, b, L, g = [(7, True), (2, True), (5, False), (4, True)], 100.0, 3.0, 2, 0.9
     returns = []
-    for n in lengths:
+    for n, success in shape:
         rewards = [0.0] * n
-        rewards[-1] = R
-        for t in range(max(0, n - 1 - L), n - 1):  # the L non-final steps before the success
-            rewards[t] += b
+        if success:  # a failed demo keeps its zeros: no R, no bonus
+            rewards[-1] = R
+            for t in range(max(0, n - 1 - L), n - 1):  # the L non-final steps before the success
+                rewards[t] += b
         acc = 0.0
         for r in reversed(rewards):
             acc = r + g * acc
             returns.append(acc)
-    assert fdv.labels_value(lengths, success_reward=R, bonus=b, horizon=L, gamma=g) == pytest.approx(np.mean(returns))
+    episodes = [_episode(n, success) for n, success in shape]
+    value = fdv.labels_value(episodes, success_reward=R, bonus=b, horizon=L, gamma=g)
+    assert value == pytest.approx(np.mean(returns))
+    # bonus 0: the episodes' own rewards (RLPD's labels)
+    plain = [g ** (n - 1 - t) * R * success for n, success in shape for t in range(n)]
+    assert fdv.labels_value(episodes, success_reward=R, bonus=0.0, horizon=L, gamma=g) == pytest.approx(np.mean(plain))
 
 
 def _run(root: Path, method: str, hyper: dict[str, object], complete: bool) -> Path:
@@ -53,7 +75,7 @@ def _run(root: Path, method: str, hyper: dict[str, object], complete: bool) -> P
 
 def test_a_row_per_run_with_the_labels_the_learner_trains_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     fdv = load_benchmark("few_demo_values")
-    monkeypatch.setattr(fdv, "_demo_lengths", lambda dataset_id, episodes: [3] * episodes)
+    monkeypatch.setattr(fdv, "_demo_episodes", lambda dataset_id, episodes: [_episode(3, True)] * episodes)
     r2 = _run(tmp_path / "a", "r2", {}, complete=True)
     rlpd = _run(tmp_path / "b", "rlpd", {"r2_labels": False}, complete=False)
     stir2 = _run(tmp_path / "c", "stir2", {}, complete=True)
@@ -73,7 +95,7 @@ def test_a_row_per_run_with_the_labels_the_learner_trains_on(tmp_path: Path, mon
 
 def test_a_folder_without_a_log_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     fdv = load_benchmark("few_demo_values")
-    monkeypatch.setattr(fdv, "_demo_lengths", lambda dataset_id, episodes: [3])
+    monkeypatch.setattr(fdv, "_demo_episodes", lambda dataset_id, episodes: [_episode(3, True)])
     run = _run(tmp_path, "r2", {}, complete=True)
     for f in (run / "tensorboard").rglob("events*"):
         f.unlink()
