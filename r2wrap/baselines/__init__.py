@@ -21,8 +21,10 @@ ibrl      ``IBRL``     IBRL (Hu et al. 2023) on SAC-R² with r2's demo mix: a fr
 
 Every method also takes the shared recipe settings, each its own key of :func:`defaults`:
 ``demo_fraction``, ``critic_layer_norm``, ``n_critics``, ``gradient_steps``, ``learning_rate``,
-``her``. Dict observations (the Fetch tasks) are taken by ``sac``, ``demo`` and ``r2``
-(``DICT_METHODS``), with ``demo_fraction=0`` and, optionally, ``her=True`` (SB3's HerReplayBuffer).
+``her``, ``cql_weight`` (a conservative term on the policy's actions in the critic loss; ``sac`` and
+``r2`` then train with ``HookedSAC``, SB3's update restated). Dict observations (the Fetch tasks)
+are taken by ``sac``, ``demo`` and ``r2`` (``DICT_METHODS``), with ``demo_fraction=0`` and,
+optionally, ``her=True`` (SB3's HerReplayBuffer).
 
 ``METHODS``, :func:`defaults` and :func:`build` need no torch until a model is built; the learner
 classes load on first access (``from r2wrap.baselines import SACBC``). All of them share one

@@ -17,6 +17,7 @@ from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
 from stable_baselines3.common.torch_layers import CombinedExtractor  # noqa: E402
 
 from r2wrap.baselines._buffers import NStepPairReplayBuffer, ReturnReplayBuffer  # noqa: E402
+from r2wrap.baselines._sac import HookedSAC  # noqa: E402
 from r2wrap.baselines.bc import SACBC  # noqa: E402
 from r2wrap.baselines.bconly import BCOnly  # noqa: E402
 from r2wrap.baselines.demo import SACDemo  # noqa: E402
@@ -102,7 +103,13 @@ def _make(cls: Any, env: Any, own: dict[str, Any], kw: dict[str, Any], common: d
     if common["recipe"].get("her"):  # registry: only with Dict observations and demo_fraction 0
         rb = {**HER_KWARGS, **(kw.get("replay_buffer_kwargs") or {})}
         kw = {**kw, "replay_buffer_class": HerReplayBuffer, "replay_buffer_kwargs": rb}
-    return cls(policy, env, **own, **kw, seed=common["seed"], tensorboard_log=common["tensorboard_log"])
+    cql = common["recipe"].get("cql_weight", 0.0)
+    if cql and cls is SAC:  # SB3's SAC has no hook for it; HookedSAC is its update, restated
+        cls = HookedSAC
+    model = cls(policy, env, **own, **kw, seed=common["seed"], tensorboard_log=common["tensorboard_log"])
+    if cql and isinstance(model, HookedSAC):  # every learner here (BC-only trains no critic: no effect)
+        model.cql_weight = float(cql)
+    return model
 
 
 def _sac(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:

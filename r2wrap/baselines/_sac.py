@@ -109,9 +109,17 @@ class HookedSAC(SAC):
 
         The extra terms are logged under ``train/<name>``, as are values passed to ``_log``.
         ``demo_relabel`` says whether :meth:`add_demonstrations` writes R² labels.
+
+        ``cql_weight`` (the recipe's, default 0: SB3's update) adds a conservative term to the critic
+        loss, CQL's with the policy as the action distribution (Kumar et al. 2020, CQL(ρ)):
+        ``cql_weight · mean_j [Q_j(s, ã) − Q_j(s, a)]`` over the batch, ``ã ~ π(·|s)`` drawn without
+        gradient, ``a`` the batch's action. It pushes the critics' values of the policy's actions
+        down and the stored actions' up, where the two differ; logged as ``train/cql_loss`` and
+        ``train/cql_gap`` (the bracket, before the weight).
     """
 
     demo_relabel: ClassVar[bool] = False
+    cql_weight: float = 0.0
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -182,13 +190,25 @@ class HookedSAC(SAC):
         current_q = self.critic(batch.observations, batch.actions)
         loss = 0.5 * sum(F.mse_loss(q, target) for q in current_q)
         self._log("critic_td1_loss", loss.item())  # type: ignore[union-attr]
-        for name, extra in self._extra_critic_losses(batch, current_q, ent_coef).items():
+        extras = self._extra_critic_losses(batch, current_q, ent_coef)
+        if self.cql_weight > 0:
+            extras = {**extras, "cql_loss": self.cql_weight * self._cql_gap(batch, current_q)}
+        for name, extra in extras.items():
             self._log(name, extra.item())
             loss = loss + extra
         self._log("critic_loss", loss.item())  # type: ignore[union-attr]
         self.critic.optimizer.zero_grad()
         loss.backward()  # type: ignore[union-attr]
         self.critic.optimizer.step()
+
+    def _cql_gap(self, batch: Batch, current_q: tuple[th.Tensor, ...]) -> th.Tensor:
+        """``mean_j [Q_j(s, ã) − Q_j(s, a)]``, ``ã ~ π(·|s)`` (no gradient to the actor)."""
+        with th.no_grad():
+            actions, _ = self.actor.action_log_prob(batch.observations)
+        q_pi = self.critic(batch.observations, actions)
+        gap = sum((qp - q).mean() for qp, q in zip(q_pi, current_q, strict=True)) / len(current_q)
+        self._log("cql_gap", gap.item())  # type: ignore[union-attr]
+        return gap  # type: ignore[return-value]
 
     def _actor_step(self, batch: Batch, actions_pi: th.Tensor, log_prob: th.Tensor, ent_coef: th.Tensor) -> None:
         q_pi = th.cat(self.critic(batch.observations, actions_pi), dim=1)

@@ -27,7 +27,7 @@ class BCOnly(SACBC):
         Logs ``train/bc_loss`` every 1000 updates. The policy saves and loads as SAC's, the demo
         buffer with it (``BCOnly.load`` can go on learning without the demos written again). The
         recipe settings that shape the critic or the online batch (``demo_fraction``,
-        ``critic_layer_norm``, ``n_critics``, ``gradient_steps``) have no effect here.
+        ``critic_layer_norm``, ``n_critics``, ``gradient_steps``, ``cql_weight``) have no effect here.
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv

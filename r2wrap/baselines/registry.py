@@ -38,7 +38,14 @@ _SAC: dict[str, Any] = {
 # the share of each batch drawn from the demonstrations, LayerNorm in the critic, the number of
 # critics. `gradient_steps` (updates per env step) and `learning_rate` are in _SAC above.
 # `her`: SB3's HerReplayBuffer (goal-conditioned envs with Dict observations only, DICT_METHODS).
-_RECIPE: dict[str, Any] = {"demo_fraction": 0.0, "critic_layer_norm": False, "n_critics": 2, "her": False}
+# `cql_weight`: a conservative (CQL-style) term on the policy's actions in the critic loss (HookedSAC).
+_RECIPE: dict[str, Any] = {
+    "demo_fraction": 0.0,
+    "critic_layer_norm": False,
+    "n_critics": 2,
+    "her": False,
+    "cql_weight": 0.0,
+}
 # Methods whose own recipe differs. r2: RLPD's symmetric sampling (demos, when there are any, are
 # half of every batch). bc/stir2/bconly: None keeps their own demo batch (``batch_size`` online +
 # ``demo_batch_size`` demo rows); a number splits one batch of ``batch_size`` rows instead.
@@ -112,7 +119,7 @@ _SAC_EXTRA = frozenset(
         "replay_buffer_kwargs",
     }
 )
-_WEIGHTS = ("lambda_n", "lambda_bc", "sail_alpha", "sail_clip", "select_margin")
+_WEIGHTS = ("lambda_n", "lambda_bc", "sail_alpha", "sail_clip", "select_margin", "cql_weight")
 
 
 def _check_method(method: object) -> str:
@@ -140,7 +147,9 @@ def defaults(method: str) -> dict[str, Any]:
         each batch drawn from the demonstrations, kept apart in an
         :class:`r2wrap.sb3.DemoMixReplayBuffer`), ``critic_layer_norm`` (LayerNorm in the critic),
         ``n_critics``, ``gradient_steps`` (updates per env step), ``learning_rate``, ``her`` (SB3's
-        ``HerReplayBuffer``, 4 "future" goals; goal-conditioned Dict-observation envs only) — and the
+        ``HerReplayBuffer``, 4 "future" goals; goal-conditioned Dict-observation envs only),
+        ``cql_weight`` (a conservative term on the policy's actions in the critic loss,
+        :class:`r2wrap.baselines._sac.HookedSAC`; ``sac`` and ``r2`` then train with HookedSAC) — and the
         method's own weights: ``lambda_n``/``n_steps`` (n-step TD),
         ``lambda_bc``/``q_filter``/``demo_batch_size`` (BC term), ``sail_alpha``/``sail_clip`` (SAIL),
         ``horizon``/``bonus``/``success_reward``/``mode``/``adaptive``/``decay`` (R²),
@@ -346,7 +355,7 @@ def _check_demos(method: str, env: Any, demos: Any) -> Transitions | None:
 def _split(method: str, h: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """SB3 SAC kwargs (net_arch/weight_decay/n_critics folded into policy_kwargs), the method's own, the recipe's."""
     own = {k: h.pop(k) for k in list(h) if k in _METHOD_KEYS[method]}
-    recipe = {k: h.pop(k) for k in ("demo_fraction", "critic_layer_norm", "her")}
+    recipe = {k: h.pop(k) for k in ("demo_fraction", "critic_layer_norm", "her", "cql_weight")}
     policy_kwargs = dict(h.pop("policy_kwargs", None) or {})
     policy_kwargs.setdefault("net_arch", h.pop("net_arch"))
     policy_kwargs.setdefault("n_critics", h.pop("n_critics"))

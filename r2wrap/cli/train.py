@@ -22,7 +22,8 @@ Options are merged in this order (later wins): the defaults, --config YAML, the 
 --set KEY=VALUE takes a run option (eval_every, ...) or a learner setting (learning_rate,
 batch_size, gamma, net_arch, horizon, bonus, lambda_bc, ...; `hyper.KEY` to be explicit).
 Every method takes the recipe settings: demo_fraction (share of each batch drawn from the demos;
-r2, rlpd and ibrl 0.5, others 0), critic_layer_norm, n_critics, gradient_steps, learning_rate, e.g.
+r2, rlpd and ibrl 0.5, others 0), critic_layer_norm, n_critics, gradient_steps, learning_rate,
+cql_weight (a conservative term on the policy's actions in the critic loss; 0: none), e.g.
   r2wrap train metaworld/reach-v3 --method r2 --demos r2wrap/metaworld-reach-v3/expert-v0 \\
       --set demo_fraction=0.5 --set critic_layer_norm=true --set gradient_steps=2 --set learning_rate=5e-3
 """

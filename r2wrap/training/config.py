@@ -28,7 +28,7 @@ class TrainConfig:
         [64, 64] nets, γ 0.95, batch 64, buffer 100k, τ 0.005, α auto, 1000 steps before learning,
         L = 5, b at the bound of eq. (1)), including the recipe settings every method takes alike
         (``demo_fraction``, ``critic_layer_norm``, ``n_critics``, ``gradient_steps``,
-        ``learning_rate``); the resolved settings are written to the run folder's ``config.yaml``.
+        ``learning_rate``, ``cql_weight``); the resolved settings are written to the run folder's ``config.yaml``.
         Evaluation is deterministic (the policy's mean action) on a separate env seeded
         ``eval_seed`` (default ``seed + 1_000_000``) and rebuilt for every evaluation, so every
         evaluation sees the same ``eval_episodes`` goals and costs the training run no RNG
