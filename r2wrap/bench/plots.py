@@ -61,7 +61,8 @@ def plot_curves(
     of each row (:func:`r2wrap.bench.results.run_label`) with a bootstrap 95 % band.
 
     Note:
-        Each row gets its own colour (:func:`line_colors`, no colour twice up to 20 rows). ``style(row)``
+        The legend sits to the right of the axes. Each row gets its own colour (:func:`line_colors`,
+        no colour twice up to 20 rows). ``style(row)``
         returns Matplotlib line options (``color``, ``ls``) that replace the default for that row, e.g.
         one colour per method and a dashed line for one setting, the same in every figure.
     """
@@ -71,7 +72,7 @@ def plot_curves(
     plt = _plt()
     written = []
     for task, groups in group_records(records).items():
-        fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+        fig, ax = plt.subplots(figsize=(9, 4.2), dpi=110)
         for (group, runs), color in zip(groups.items(), line_colors(len(groups)), strict=True):
             steps, rates = curve_matrix(runs)
             if not steps:
@@ -87,7 +88,8 @@ def plot_curves(
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
         ax.set_title(f"{task} — mean over seeds, shaded: bootstrap 95 % CI", fontsize=9)
-        ax.legend(fontsize=7, loc="best", ncol=2 if len(groups) > 6 else 1)
+        # beside the axes, not on them: "best" could still cover a line's last points
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=2 if len(groups) > 14 else 1)
         fig.tight_layout()
         path = out / filename.format(task=_safe(task))
         _save(fig, path)
