@@ -15,22 +15,9 @@ from r2wrap.baselines._sac import Batch, HookedSAC
 from r2wrap.baselines._toy import toy_demos
 from r2wrap.errors import InvalidParameterError
 from r2wrap.testing.envs import TaggedEnv
+from tests._stubs import StubCritic, stub
 
 T = th.tensor
-
-
-class StubCritic:
-    """Q1(s, a) = s₀ + a, Q2(s, a) = s₀ + 2a."""
-
-    def __call__(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        return obs[:, :1] + actions, obs[:, :1] + 2 * actions
-
-
-class StubActor:
-    """π(s) samples ã = 0.5."""
-
-    def action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        return th.full((len(obs), 1), 0.5), th.full((len(obs),), -1.0)
 
 
 def _tiny(**hyper: object) -> dict[str, object]:
@@ -38,8 +25,7 @@ def _tiny(**hyper: object) -> dict[str, object]:
 
 
 def test_the_gap_by_hand() -> None:
-    model = HookedSAC("MlpPolicy", TaggedEnv(), policy_kwargs=dict(net_arch=[4]), seed=0)
-    model.critic, model.actor = StubCritic(), StubActor()
+    model = stub(HookedSAC("MlpPolicy", TaggedEnv(), policy_kwargs=dict(net_arch=[4]), seed=0))
     obs, actions = T([[1.0, 0, 0], [3.0, 0, 0], [0.0, 0, 0]]), T([[0.2], [-0.4], [1.0]])
     zeros = th.zeros(3, 1)
     batch = Batch(obs, actions, obs, zeros, zeros)

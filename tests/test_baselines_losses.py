@@ -1,7 +1,7 @@
 """Each learner's extra term on a fixed tiny batch equals the value worked out by hand here.
 
-The networks are replaced by stubs with known outputs: Q1(s, a) = s₀ + a, Q2(s, a) = s₀ + 2a (so
-min Q is known), π(s) samples ã = 0.5 with log π(ã|s) = −1 and has the deterministic action s₁.
+The networks are replaced by stubs with known outputs (``tests._stubs``): Q1(s, a) = s₀ + a, Q2(s, a) = s₀ + 2a
+(so min Q is known), π(s) samples ã = 0.5 with log π(ã|s) = −1 and has the deterministic action s₁.
 """
 
 from __future__ import annotations
@@ -14,28 +14,11 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from r2wrap.baselines import SACBC, SACSAIL, STIR2, SACfD
 from r2wrap.baselines._sac import Batch
 from r2wrap.testing.envs import TaggedEnv
+from tests._stubs import StubActor
+from tests._stubs import stub as _stub
 
 ALPHA = 0.2  # the entropy coefficient in every test
 T = th.tensor
-
-
-class StubCritic:
-    def __call__(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        return obs[:, :1] + actions, obs[:, :1] + 2 * actions
-
-
-class StubActor:
-    def action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        return th.full((len(obs), 1), 0.5), th.full((len(obs),), -1.0)
-
-    def __call__(self, obs: th.Tensor, deterministic: bool = False) -> th.Tensor:
-        return obs[:, 1:2]
-
-
-def _stub(model):
-    model.critic = model.critic_target = StubCritic()
-    model.actor = StubActor()
-    return model
 
 
 def _kw(**extra):
