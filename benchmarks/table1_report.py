@@ -69,7 +69,8 @@ HEAD = (
 FEW_HEAD = (
     "The first 3 or 10 episodes of each task's 100-episode expert dataset (`--set demo_episodes=N`, the "
     "`-3demos` / `-10demos` suffix), 25k steps (a `-100k` suffix: 100k); the same evaluation. `-rel`: "
-    "the goal-relative features (`--env-option relative_features=true`); `-ln`: a LayerNorm critic.\n"
+    "the goal-relative features (`--env-option relative_features=true`); `-ln`: a LayerNorm critic; `-cqlW`: "
+    "a conservative critic term of weight W (`--set cql_weight=W`, session 10).\n"
 )
 
 
@@ -132,6 +133,9 @@ def few_demo_row(demos: int) -> Callable[[RunRecord], str | None]:
 GOAL_FAMILIES = {"BC alone": ("bconly",), "rlpd": ("rlpd",), "best R² method": ("r2", "stir2", "ibrl")}
 #: The goal's margin over BC alone.
 GOAL_MARGIN = 0.20
+#: The seeds a row needs to stand for its family in the goal (the issue asks for 3; BC alone on 3 demos
+#: swings by up to .60 between seeds, so a one-seed probe row could otherwise decide the verdict).
+GOAL_SEEDS = 3
 
 
 def _frac(x: float) -> str:
@@ -139,11 +143,12 @@ def _frac(x: float) -> str:
     return f"{x:.2f}".removeprefix("0")
 
 
-def few_demo_goal(records: list[RunRecord], demos: int) -> str:
+def few_demo_goal(records: list[RunRecord], demos: int, *, min_seeds: int = GOAL_SEEDS) -> str:
     """Issue 12's few-demo goal per task: the best R² method (``r2``, ``stir2``, ``ibrl``, any recipe) at
     or above the best BC-alone row + 0.20 and the best ``rlpd`` row, means over the seeds at the few-demo
-    budget, each cell with its row and every seed's final success. Where BC alone is above 0.80 no
-    success rate can meet it, and the verdict says so.
+    budget, each cell with its row and every seed's final success. Only rows with ``min_seeds`` seeds or
+    more take part (a family without one: "–", and the verdict "not measured"). Where BC alone is above
+    0.80 no success rate can meet it, and the verdict says so.
 
     >>> from r2wrap.bench.results import RunRecord
     >>> def rec(method, variant, seed, rate):
@@ -151,7 +156,7 @@ def few_demo_goal(records: list[RunRecord], demos: int) -> str:
     ...     return RunRecord("x", "metaworld/box-close-v3", method, seed, {"variant": variant}, curve, True)
     >>> print(few_demo_goal([rec("bconly", "3demos", 0, 0.3), rec("bconly", "rel-3demos", 0, 0.2),
     ...                      rec("rlpd", "rel-3demos", 0, 0.0), rec("stir2", "rel-3demos", 0, 0.5),
-    ...                      rec("stir2", "rel-3demos", 1, 0.6), rec("r2", "rel-ln-3demos", 0, 0.1)], 3))
+    ...                      rec("stir2", "rel-3demos", 1, 0.6), rec("r2", "rel-ln-3demos", 0, 0.1)], 3, min_seeds=1))
     | task (3 demos, 25k) | BC alone | rlpd | best R² method | ≥ BC alone + .20 and ≥ rlpd |
     |---|---|---|---|---|
     | metaworld/box-close-v3 | .30 `bconly` [.30] | .00 `rlpd-rel` [.00] | .55 `stir2-rel` [.50 .60] | met |
@@ -168,18 +173,23 @@ def few_demo_goal(records: list[RunRecord], demos: int) -> str:
     for task in (t for t in FEW_DEMO_TASKS if t in by):
         best: list[tuple[str, list[float]] | None] = []
         for methods in GOAL_FAMILIES.values():
-            rows = {row(rs[0]): [r.rates[-1] for r in rs] for rs in by[task].values() if rs[0].method in methods}
+            rows = {
+                row(rs[0]): [r.rates[-1] for r in rs]
+                for rs in by[task].values()
+                if rs[0].method in methods and len(rs) >= min_seeds
+            }
             best.append(max(rows.items(), key=lambda kv: float(np.mean(kv[1]))) if rows else None)
         cells = ["–" if b is None else f"{_frac(np.mean(b[1]))} `{b[0]}` [{' '.join(map(_frac, b[1]))}]" for b in best]
         bc, rl, r2 = best
-        if bc is None or rl is None or r2 is None:
-            verdict = "not measured"
+        unmeasured = "not measured" + (f" on {min_seeds} seeds" if min_seeds > 1 else "")
+        if bc is not None and np.mean(bc[1]) + GOAL_MARGIN > 1.0 + 1e-9:
+            verdict = f"not met: out of reach, BC alone + {_frac(GOAL_MARGIN)} > 1"
+        elif bc is None or rl is None or r2 is None:
+            verdict = unmeasured
         else:  # 1e-9: a mean exactly at BC + .20 meets the goal despite float rounding
             r2_mean = float(np.mean(r2[1]))
             met = r2_mean >= np.mean(bc[1]) + GOAL_MARGIN - 1e-9 and r2_mean >= np.mean(rl[1])
             verdict = "met" if met else "not met"
-            if not met and np.mean(bc[1]) + GOAL_MARGIN > 1.0 + 1e-9:
-                verdict = f"not met: out of reach, BC alone + {_frac(GOAL_MARGIN)} > 1"
         lines.append(f"| {task} | " + " | ".join(cells) + f" | {verdict} |")
     return "\n".join(lines)
 
@@ -200,7 +210,7 @@ def blocks(records: list[RunRecord]) -> dict[str, str]:
         "few-demo": FEW_HEAD
         + "".join(f"\n{few_demo_glance(few, n)}\n" for n in demo_counts(few))
         + "\nThe goal (issue 12: the best R² method at or above BC alone + .20 and `rlpd`), each family's best "
-        "row by mean final success, the seeds' finals in brackets:\n"
+        f"row by mean final success among the rows with {GOAL_SEEDS} seeds or more, the seeds' finals in brackets:\n"
         + "".join(f"\n{few_demo_goal(few, n)}\n" for n in demo_counts(few))
         + "\nEvery run:\n\n"
         + run_table(few, order=METHODS, tasks=FEW_DEMO_TASKS),

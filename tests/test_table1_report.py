@@ -189,21 +189,45 @@ def test_few_demo_goal_takes_each_familys_best_row_by_seed_mean_and_judges_it() 
         _rec(other, "bconly", 0, [0.0, 0.8], variant="3demos"),
         _rec(other, "stir2", 0, [0.0, 0.9], variant="rel-3demos"),  # no rlpd row on this task
     ]
-    lines = report.few_demo_goal(recs, 3).splitlines()
+    lines = report.few_demo_goal(recs, 3, min_seeds=1).splitlines()
     assert lines[2] == (
         f"| {task} | .60 `bconly-rel` [.70 .50] | .10 `rlpd-rel` [.10] | .80 `stir2-rel` [.90 .70] | met |"
     )
     assert lines[3].endswith("| – | .90 `stir2-rel` [.90] | not measured |")
     recs[5] = _rec(task, "stir2", 1, [0.0, 0.6], variant="rel-3demos")  # .75 < .80
-    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("[.90 .60] | not met |")
+    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("[.90 .60] | not met |")
     recs[3] = _rec(task, "rlpd", 0, [0.0, 0.95], variant="rel-3demos")  # beats BC + .20 but not rlpd
     recs[5] = _rec(task, "stir2", 1, [0.0, 0.9], variant="rel-3demos")
-    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met |")
+    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("| not met |")
     recs[1] = _rec(task, "bconly", 0, [0.0, 1.0], variant="rel-3demos")
     recs[2] = _rec(task, "bconly", 1, [0.0, 0.9], variant="rel-3demos")  # .95: no rate reaches 1.15
-    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met: out of reach, BC alone + .20 > 1 |")
+    out_of_reach = "| not met: out of reach, BC alone + .20 > 1 |"
+    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith(out_of_reach)
     recs[2] = _rec(task, "bconly", 1, [0.0, 0.6], variant="rel-3demos")  # .80 + .20 = 1: still reachable
-    assert report.few_demo_goal(recs, 3).splitlines()[2].endswith("| not met |")
+    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("| not met |")
+
+
+def test_few_demo_goal_counts_only_rows_with_three_seeds() -> None:
+    report = _report()
+    task = "metaworld/assembly-v3"
+    recs = [_rec(task, "bconly", s, [0.0, 0.3], variant="rel-3demos") for s in range(3)]
+    recs += [_rec(task, "rlpd", s, [0.0, 0.1], variant="rel-3demos") for s in range(3)]
+    recs += [_rec(task, "stir2", s, [0.0, 0.4], variant="rel-3demos") for s in range(3)]  # .40 < .50
+    recs += [_rec(task, "r2", 0, [0.0, 0.9], variant="rel-cql1-3demos")]  # one seed: a probe, not a verdict
+    line = report.few_demo_goal(recs, 3).splitlines()[2]
+    assert line.endswith("| .40 `stir2-rel` [.40 .40 .40] | not met |")
+    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("[.90] | met |")
+    # a family with no 3-seed row: not measured; BC alone at .90 with 3 seeds: out of reach whatever the rest
+    two = [r for r in recs if r.method != "rlpd"] + [
+        _rec(task, "rlpd", s, [0.0, 0.1], variant="rel-3demos") for s in (0, 1)
+    ]
+    assert (
+        report.few_demo_goal(two, 3)
+        .splitlines()[2]
+        .endswith("| – | .40 `stir2-rel` [.40 .40 .40] | not measured on 3 seeds |")
+    )
+    high = [_rec(task, "bconly", s, [0.0, 0.9], variant="rel-3demos") for s in range(3)] + two[3:]
+    assert report.few_demo_goal(high, 3).splitlines()[2].endswith("| not met: out of reach, BC alone + .20 > 1 |")
 
 
 def test_doctests() -> None:
