@@ -12,6 +12,10 @@ are in ``<run>/tensorboard/``, not committed), this prints:
 - **the critics' value of the actor's action**: ``-train/actor_loss`` over the last ``--last`` steps,
   i.e. the batch mean of Q(s, π(s)) − α·log π(a|s) (α, ``train/ent_coef``, beside it). Only for learners
   whose actor loss has no BC term (``r2``, ``rlpd``, ``sac``, ``demo``).
+- **the final actor's distance from the demos' actions**: the mean over the run's demo rows of
+  ‖π(s) − a‖₂, π the deterministic action of the run's final ``model.zip``, s in the env's observation form
+  (for every learner; "–" without a ``model.zip``). Meta-World's actions are in [-1, 1]⁴, so 0 is the demos'
+  own action and 4 the farthest.
 
     python benchmarks/few_demo_values.py runs/table1/*/r2-rel-ln-*demos-seed? runs/table1/*/rlpd-rel-*demos-seed? \\
         --out benchmarks/results/table1/few-demo-values.md
@@ -64,6 +68,28 @@ def _demo_episodes(dataset_id: str, episodes: int) -> list[Any]:
     return list(ds.iterate_episodes(range(min(episodes, ds.total_episodes))))
 
 
+def _demos_and_model(run: Path) -> tuple[Any, Any]:
+    """The run's demos (as ``r2wrap train`` gave them to the learner) and its final model."""
+    from r2wrap.baselines import build
+    from r2wrap.datasets import fit_to_env, to_transitions
+    from r2wrap.training import resume_config
+    from r2wrap.training.envs import env_maker
+
+    cfg = resume_config(run)
+    env = env_maker(cfg.task, cfg.env_options)(cfg.seed)
+    demos = fit_to_env(to_transitions(_demo_episodes(cfg.demos, int(cfg.demo_episodes)), bonus=0), env)
+    model, _ = build(cfg.method, env, demos=demos, seed=cfg.seed, hyper={**dict(cfg.hyper), "buffer_size": 1000})
+    model.set_parameters(str(run / "model.zip"))
+    return demos, model
+
+
+def actor_distance(run: Path) -> float:
+    """The mean over the run's demo rows of ‖π(s) − a‖₂, π the final model's deterministic action."""
+    demos, model = _demos_and_model(run)
+    actions, _ = model.predict(demos.observations, deterministic=True)
+    return float(np.linalg.norm(actions - demos.actions, axis=1).mean())
+
+
 def _bonus(method: str, hyper: dict[str, Any]) -> float:
     from r2wrap.bound import max_bonus
 
@@ -76,38 +102,44 @@ def _bonus(method: str, hyper: dict[str, Any]) -> float:
 
 def run_row(run: Path, last: int) -> list[str]:
     """One table row: run, demos, the labels' batch value, -actor_loss and α over the last ``last`` steps,
-    the last training success."""
+    the last training success, the final actor's distance from the demos' actions."""
     cfg = _config(run)
     opts, hyper = cfg["options"], cfg["resolved_hyper"]
     method = opts["method"]
     episodes = _demo_episodes(opts["demos"], int(opts["demo_episodes"]))
-    bonus = _bonus(method, hyper)
-    value = labels_value(
-        episodes,
-        success_reward=float(hyper["success_reward"]),
-        bonus=bonus,
-        horizon=int(hyper["horizon"]),
-        gamma=float(hyper["gamma"]),
-    )
-    fraction = float(hyper.get("demo_fraction") or 0.0)
+    labels = batch = "–"  # the learners with a BC term (and BC alone) are not compared with the labels
+    if method in NO_BC_TERM:
+        bonus = _bonus(method, hyper)
+        value = labels_value(
+            episodes,
+            success_reward=float(hyper["success_reward"]),
+            bonus=bonus,
+            horizon=int(hyper["horizon"]),
+            gamma=float(hyper["gamma"]),
+        )
+        fraction = float(hyper.get("demo_fraction") or 0.0)
+        labels, batch = f"b = {bonus:.1f}", f"{fraction * value:.1f} ({fraction:.2f} × {value:.1f})"
     points = read_scalars(run, ["train/actor_loss", "train/ent_coef", "rollout/success_rate"])
     end = [max((s for s, _ in points["train/actor_loss"]), default=0)]
     actor = window_means(points["train/actor_loss"], end, last)[0]
     alpha = window_means(points["train/ent_coef"], end, last)[0]
     success = window_means(points["rollout/success_rate"], end, last)[0]
     critic = "–" if method not in NO_BC_TERM or np.isnan(actor) else f"{-actor:.1f}"
+    alpha_text, success_text = ("–" if np.isnan(x) else f"{x:{f}}" for x, f in ((alpha, ".3f"), (success, ".2f")))
     try:
         complete = bool(json.loads((run / "summary.json").read_text()).get("complete"))
     except (OSError, ValueError):
         complete = False
+    distance = f"{actor_distance(run):.2f}" if (run / "model.zip").exists() else "–"
     return [
         f"{run.parent.name}/{run.name}" + ("" if complete else f" (unfinished, at {end[0]} steps)"),
         str(len(episodes)),
-        f"b = {bonus:.1f}",
-        f"{fraction * value:.1f} ({fraction:.2f} × {value:.1f})",
+        labels,
+        batch,
         critic,
-        f"{alpha:.3f}",
-        f"{success:.2f}",
+        alpha_text,
+        success_text,
+        distance,
     ]
 
 
@@ -133,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         f"critics' value of π(s), last {args.last // 1000}k steps",
         "α",
         "training success",
+        "final actor's distance from the demos' actions",
     ]
     lines = [
         "# The critics' value of the actor's actions against the labels' (generated by "

@@ -84,13 +84,14 @@ def test_a_row_per_run_with_the_labels_the_learner_trains_on(tmp_path: Path, mon
     rows = [line for line in out.read_text().splitlines() if line.startswith("| assembly")]
     # r2: rewards 0, 10, 100 under b = 10: returns 30, 60, 100 (mean 63.33), half the batch;
     # -actor_loss over the last 5000 steps (6000..10000) = 80
-    assert rows[0] == "| assembly-v3/r2-seed0 | 2 | b = 10.0 | 31.7 (0.50 × 63.3) | 80.0 | 0.100 | 0.00 |"
+    # (no model.zip in these folders: no actor distance)
+    assert rows[0] == "| assembly-v3/r2-seed0 | 2 | b = 10.0 | 31.7 (0.50 × 63.3) | 80.0 | 0.100 | 0.00 | – |"
     # rlpd trains on the env's rewards: 25, 50, 100 (mean 58.33); its run is not finished
     assert rows[1].startswith(
         "| assembly-v3/rlpd-seed0 (unfinished, at 10000 steps) | 2 | b = 0.0 | 29.2 (0.50 × 58.3)"
     )
-    # STIR²'s actor loss holds a BC term: no value read from it
-    assert rows[2].split(" | ")[4] == "–"
+    # STIR²'s actor loss holds a BC term: no value read from it, and no labels set beside it
+    assert rows[2].split(" | ")[2:5] == ["–", "–", "–"]
 
 
 def test_a_folder_without_a_log_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -101,3 +102,32 @@ def test_a_folder_without_a_log_says_so(tmp_path: Path, monkeypatch: pytest.Monk
         f.unlink()
     with pytest.raises(SystemExit, match="no TensorBoard event file"):
         fdv.main([str(run)])
+
+
+def test_the_actor_distance_matches_a_loop_over_the_demo_rows(tmp_path: Path) -> None:
+    pytest.importorskip("metaworld")
+    from r2wrap.datasets import fit_to_env, load, to_transitions
+    from r2wrap.training import TrainConfig, train
+    from r2wrap.training.envs import env_maker
+
+    fdv = load_benchmark("few_demo_values")
+    run = tmp_path / "bconly-seed0"
+    dataset = "r2wrap/metaworld-reach-v3/expert-v0"
+    options = {"relative_features": True}
+    cfg = TrainConfig(
+        "metaworld/reach-v3", method="bconly", steps=200, demos=dataset, demo_episodes=2, eval_every=200,
+        eval_episodes=1, run_dir=str(run), env_options=options, hyper={"net_arch": [16]}, progress=False,
+    )  # fmt: skip
+    train(cfg)
+    ds = load(dataset)
+    env = env_maker("metaworld/reach-v3", options)(0)
+    demos = fit_to_env(to_transitions(list(ds.iterate_episodes(range(2))), bonus=0), env)  # the first 2 episodes
+    # in the env's form: the raw observation and the goal-relative features after it
+    assert demos.observations.shape[1] == env.observation_space.shape[0] > ds.observation_space.shape[0]
+    model = fdv._demos_and_model(run)[1]
+    dists = []
+    for obs, act in zip(demos.observations, demos.actions, strict=True):  # one row at a time
+        a, _ = model.predict(obs, deterministic=True)
+        dists.append(float(np.sqrt(((a - act) ** 2).sum())))
+    assert fdv.actor_distance(run) == pytest.approx(np.mean(dists), rel=1e-5)
+    assert len(dists) == sum(len(e.actions) for e in ds.iterate_episodes(range(2)))
