@@ -68,8 +68,9 @@ def _demo_episodes(dataset_id: str, episodes: int) -> list[Any]:
     return list(ds.iterate_episodes(range(min(episodes, ds.total_episodes))))
 
 
-def _demos_and_model(run: Path) -> tuple[Any, Any]:
-    """The run's demos (as ``r2wrap train`` gave them to the learner) and its final model."""
+def _demos_and_model(run: Path, episodes: list[Any]) -> tuple[Any, Any]:
+    """The run's demos ``episodes`` in its env's observation form (as ``r2wrap train`` gives them to the
+    learner: raw rewards, :func:`r2wrap.datasets.fit_to_env`) and the run's final model."""
     from r2wrap.baselines import build
     from r2wrap.datasets import fit_to_env, to_transitions
     from r2wrap.training import resume_config
@@ -77,15 +78,17 @@ def _demos_and_model(run: Path) -> tuple[Any, Any]:
 
     cfg = resume_config(run)
     env = env_maker(cfg.task, cfg.env_options)(cfg.seed)
-    demos = fit_to_env(to_transitions(_demo_episodes(cfg.demos, int(cfg.demo_episodes)), bonus=0), env)
-    model, _ = build(cfg.method, env, demos=demos, seed=cfg.seed, hyper={**dict(cfg.hyper), "buffer_size": 1000})
+    demos = fit_to_env(to_transitions(episodes, bonus=0), env)
+    # a small replay buffer (the weights are all that is loaded), still room for every demo row
+    hyper = {**dict(cfg.hyper), "buffer_size": len(demos.rewards) + 1000}
+    model, _ = build(cfg.method, env, demos=demos, seed=cfg.seed, hyper=hyper)
     model.set_parameters(str(run / "model.zip"))
     return demos, model
 
 
-def actor_distance(run: Path) -> float:
+def actor_distance(run: Path, episodes: list[Any]) -> float:
     """The mean over the run's demo rows of ‖π(s) − a‖₂, π the final model's deterministic action."""
-    demos, model = _demos_and_model(run)
+    demos, model = _demos_and_model(run, episodes)
     actions, _ = model.predict(demos.observations, deterministic=True)
     return float(np.linalg.norm(actions - demos.actions, axis=1).mean())
 
@@ -98,6 +101,11 @@ def _bonus(method: str, hyper: dict[str, Any]) -> float:
     if hyper.get("bonus") is not None:
         return float(hyper["bonus"])
     return max_bonus(float(hyper["success_reward"]), int(hyper["horizon"]), float(hyper["gamma"]))
+
+
+def _number(x: float, digits: int) -> str:
+    """``x`` to ``digits`` decimals, "–" for NaN (nothing logged)."""
+    return "–" if np.isnan(x) else f"{x:.{digits}f}"
 
 
 def run_row(run: Path, last: int) -> list[str]:
@@ -125,21 +133,20 @@ def run_row(run: Path, last: int) -> list[str]:
     alpha = window_means(points["train/ent_coef"], end, last)[0]
     success = window_means(points["rollout/success_rate"], end, last)[0]
     critic = "–" if method not in NO_BC_TERM or np.isnan(actor) else f"{-actor:.1f}"
-    alpha_text, success_text = ("–" if np.isnan(x) else f"{x:{f}}" for x, f in ((alpha, ".3f"), (success, ".2f")))
     try:
         complete = bool(json.loads((run / "summary.json").read_text()).get("complete"))
     except (OSError, ValueError):
         complete = False
-    distance = f"{actor_distance(run):.2f}" if (run / "model.zip").exists() else "–"
+    distance = actor_distance(run, episodes) if (run / "model.zip").exists() else float("nan")
     return [
         f"{run.parent.name}/{run.name}" + ("" if complete else f" (unfinished, at {end[0]} steps)"),
         str(len(episodes)),
         labels,
         batch,
         critic,
-        alpha_text,
-        success_text,
-        distance,
+        _number(alpha, 3),
+        _number(success, 2),
+        _number(distance, 2),
     ]
 
 

@@ -94,3 +94,17 @@ def test_save_and_load_keep_the_weight(tmp_path: Path) -> None:
     model, _ = build("r2", TaggedEnv(), demos=toy_demos(), seed=0, hyper=_tiny(cql_weight=1.5))
     model.save(tmp_path / "m.zip")
     assert HookedSAC.load(tmp_path / "m.zip", env=TaggedEnv()).cql_weight == 1.5
+
+
+@pytest.mark.parametrize("her", [False, True])
+def test_dict_observations_take_the_term(her: bool) -> None:
+    """``r2`` on FetchReach's Dict observations (SB3's MultiInputPolicy), with and without HER."""
+    gym = pytest.importorskip("gymnasium")
+    gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
+    gym.register_envs(gymnasium_robotics)
+    hyper = {"net_arch": [8], "batch_size": 8, "learning_starts": 60, "cql_weight": 1.0, "her": her}
+    model, callbacks = build("r2", gym.make("FetchReach-v4"), demos=None, seed=0, hyper=hyper)
+    assert type(model) is HookedSAC
+    model.learn(120, callback=callbacks)
+    gap = model.logger.name_to_value["train/cql_gap"]
+    assert np.isfinite(gap) and model.logger.name_to_value["train/cql_loss"] == pytest.approx(gap)

@@ -124,10 +124,11 @@ def test_the_actor_distance_matches_a_loop_over_the_demo_rows(tmp_path: Path) ->
     demos = fit_to_env(to_transitions(list(ds.iterate_episodes(range(2))), bonus=0), env)  # the first 2 episodes
     # in the env's form: the raw observation and the goal-relative features after it
     assert demos.observations.shape[1] == env.observation_space.shape[0] > ds.observation_space.shape[0]
-    model = fdv._demos_and_model(run)[1]
+    episodes = fdv._demo_episodes(dataset, 2)
+    model = fdv._demos_and_model(run, episodes)[1]
     dists = []
     for obs, act in zip(demos.observations, demos.actions, strict=True):  # one row at a time
         a, _ = model.predict(obs, deterministic=True)
         dists.append(float(np.sqrt(((a - act) ** 2).sum())))
-    assert fdv.actor_distance(run) == pytest.approx(np.mean(dists), rel=1e-5)
+    assert fdv.actor_distance(run, episodes) == pytest.approx(np.mean(dists), rel=1e-5)
     assert len(dists) == sum(len(e.actions) for e in ds.iterate_episodes(range(2)))

@@ -107,7 +107,7 @@ def _make(cls: Any, env: Any, own: dict[str, Any], kw: dict[str, Any], common: d
     if cql and cls is SAC:  # SB3's SAC has no hook for it; HookedSAC is its update, restated
         cls = HookedSAC
     model = cls(policy, env, **own, **kw, seed=common["seed"], tensorboard_log=common["tensorboard_log"])
-    if cql and isinstance(model, HookedSAC):  # every learner here (BC-only trains no critic: no effect)
+    if cql:  # every learner is a HookedSAC now (BC-only trains no critic: no effect there)
         model.cql_weight = float(cql)
     return model
 
