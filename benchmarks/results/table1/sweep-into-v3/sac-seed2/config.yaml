@@ -1,0 +1,34 @@
+options:
+  task: metaworld/sweep-into-v3
+  method: sac
+  demos: null
+  demo_episodes: null
+  steps: 50000
+  seed: 2
+  eval_every: 2500
+  eval_episodes: 50
+  eval_seed: null
+  checkpoint_every: 2500
+  run_dir: runs/table1/sweep-into-v3/sac-seed2
+  hyper: {}
+  env_options: {}
+  progress: false
+  threads: 1
+resolved_hyper:
+  learning_rate: 0.001
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 64
+  tau: 0.005
+  gamma: 0.95
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto_0.2
+  net_arch:
+  - 64
+  - 64
+  weight_decay: 0.0001
+  demo_fraction: 0.0
+  critic_layer_norm: false
+  n_critics: 2
+  her: false
