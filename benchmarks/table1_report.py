@@ -70,7 +70,8 @@ FEW_HEAD = (
     "The first 3 or 10 episodes of each task's 100-episode expert dataset (`--set demo_episodes=N`, the "
     "`-3demos` / `-10demos` suffix), 25k steps (a `-100k` suffix: 100k); the same evaluation. `-rel`: "
     "the goal-relative features (`--env-option relative_features=true`); `-ln`: a LayerNorm critic; `-cqlW`: "
-    "a conservative critic term of weight W (`--set cql_weight=W`, session 10).\n"
+    "a conservative critic term of weight W (`--set cql_weight=W`, session 10); `-bcN`: STIR²'s BC weight "
+    "λ_BC = N (`--set lambda_bc=N`; its default 2, session 11).\n"
 )
 
 
