@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any, SupportsFloat
 
@@ -33,6 +34,66 @@ class _Private:
 #: likely a learner's schedule that does not exist yet.
 PRIVATE: Any = _Private()
 
+# What ``env.spec`` holds in place of an argument it cannot carry: a plain string, so the spec still
+# pickles and goes through ``to_json()`` (Minari stores it), and a rebuild from it is refused by name
+# instead of falling back to another success signal or another schedule.
+_NOT_RECORDED = "<not recorded in env.spec: "
+
+
+def _import_path(fn: object) -> str | None:
+    """``"module:qualname"`` if importing it gives ``fn`` back (a module-level function), else None."""
+    module, qualname = getattr(fn, "__module__", None), getattr(fn, "__qualname__", None)
+    if not isinstance(module, str) or not isinstance(qualname, str) or "<" in qualname:
+        return None  # a lambda, a nested function (<locals>), a callable object
+    path = f"{module}:{qualname}"
+    try:
+        found = _load_success_fn(path)
+        same = found is fn or bool(found == fn)
+    except Exception:  # anything that does not import back is simply not recordable
+        return None
+    return path if same else None
+
+
+def _load_success_fn(path: str) -> SuccessFn:
+    """The callable an import path ``"module:qualname"`` names."""
+    module, sep, qualname = path.partition(":")
+    if not sep or not module or not qualname:
+        raise InvalidParameterError(
+            f"`success_fn` should be callable or an import path 'module:function'. Received {path!r}"
+        )
+    try:
+        found: Any = importlib.import_module(module)
+        for attr in qualname.split("."):
+            found = getattr(found, attr)
+    except (ImportError, AttributeError) as exc:
+        raise InvalidParameterError(f"`success_fn` {path!r} does not import: {exc}") from None
+    if not callable(found):
+        raise InvalidParameterError(f"`success_fn` {path!r} names {found!r}, which is not callable")
+    return found  # type: ignore[no-any-return]
+
+
+def _recorded_success_fn(fn: SuccessFn | str | None) -> str | None:
+    """What ``env.spec`` records for ``success_fn``: None, its import path, or a refusal."""
+    if fn is None or isinstance(fn, str):
+        return fn
+    path = _import_path(fn)
+    if path is not None:
+        return path
+    what = getattr(fn, "__qualname__", None) or type(fn).__name__
+    return (
+        f"{_NOT_RECORDED}success_fn {what} cannot be imported by name> "
+        "(gym.make(env.spec) cannot rebuild the same success signal: define the function at module level "
+        "or pass success_fn='module:function', then build the env again)"
+    )
+
+
+def _refuse_unrecorded(name: str, value: object) -> None:
+    if isinstance(value, str) and value.startswith(_NOT_RECORDED):
+        raise InvalidParameterError(
+            f"`{name}` was not recorded in the env spec this env is rebuilt from, so gym.make(spec) would "
+            f"build an env with another {'success signal' if name == 'success_fn' else 'schedule'}: {value!r}"
+        )
+
 
 class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Sparse reward R on the success step, 0 otherwise; the episode ends on success.
@@ -61,6 +122,14 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         it, so the report matches what the learner writes. Sub-envs in other processes
         (``SubprocVecEnv``, ``AsyncVectorEnv``) cannot see it and report their private ζ.
 
+        **Rebuilding from** ``env.spec``. The spec records every argument, so ``gym.make(env.spec)``
+        (after pickling or ``to_json()`` too, as Minari's ``recover_environment()`` does) builds the
+        same env: a ``success_fn`` is recorded by its import path ``"module:function"``. Two things no
+        spec can carry are recorded as a marker instead, and the rebuild raises
+        :class:`~r2wrap.errors.InvalidParameterError` saying so rather than build an env with another
+        success signal: a ``success_fn`` that cannot be imported by name (a lambda, a nested function,
+        a callable object) and a learner's ``schedule`` (live state). Build such an env again by hand.
+
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
         >>> env = RewardRelabelWrapper(TaggedEnv(success_at=3), horizon=2, bonus=10.0)
@@ -75,7 +144,8 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         success_reward: R (> 0), given on the success step.
         terminate_on_success: end the episode at the first success.
         success_key: the info key that holds success, if not one of :data:`SUCCESS_KEYS`.
-        success_fn: a function ``(obs, reward, terminated, truncated, info) -> bool``.
+        success_fn: a function ``(obs, reward, terminated, truncated, info) -> bool``, or its import
+            path ``"module:function"``.
         keep_env_reward: pass the env's own reward through instead of the sparse one.
         horizon: L, for the report in ``info["r2"]``.
         bonus: b for a private schedule (default: the largest eq. (1) allows for R, L and ``gamma``).
@@ -85,11 +155,15 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         schedule: a schedule owned by the learner, read only (default: a private schedule; an
             explicit None is refused).
         mode: "add" or "replace".
+        allow_above_bound: let a private schedule's ``bonus`` exceed eq. (1), with a warning
+            (:class:`~r2wrap.BonusSchedule`'s check); refused beside ``schedule``.
 
     Raises:
         InvalidParameterError: R ≤ 0, L < 1, b < 0, γ outside (0, 1], an unknown mode,
-            ``schedule=None`` passed explicitly.
-        BonusAboveBoundError: b above eq. (1).
+            ``schedule=None`` passed explicitly, a ``success_fn`` that is neither callable nor an
+            import path that imports; a rebuild from a spec that could not record ``success_fn`` or
+            ``schedule``.
+        BonusAboveBoundError: b above eq. (1) without ``allow_above_bound``.
         MissingSuccessSignalError: on the first step, when no success signal is found.
     """
 
@@ -100,14 +174,31 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         terminate_on_success: bool = True,
         *,
         success_key: str | None = None,
-        success_fn: SuccessFn | None = None,
+        success_fn: SuccessFn | str | None = None,
         keep_env_reward: bool = False,
         horizon: int = 5,
         bonus: float | None = None,
         gamma: float | None = None,
         schedule: BonusSchedule = PRIVATE,
         mode: Mode = "add",
+        allow_above_bound: bool = False,
     ) -> None:
+        _refuse_unrecorded("success_fn", success_fn)
+        _refuse_unrecorded("schedule", schedule)
+        if success_fn is not None and not isinstance(success_fn, str) and not callable(success_fn):
+            raise InvalidParameterError(
+                f"`success_fn` should be callable or an import path 'module:function'. Received {success_fn!r}"
+            )
+        # env.spec records every argument, so gym.make(env.spec) rebuilds the same env: success_fn by
+        # its import path, and in place of what no spec can carry (a lambda, a learner's live schedule)
+        # a marker that makes the rebuild fail by name.
+        recorded: dict[str, Any] = {"success_fn": _recorded_success_fn(success_fn)}
+        if schedule is not PRIVATE:
+            recorded["schedule"] = (
+                f"{_NOT_RECORDED}a learner's schedule is live state the spec cannot carry> (gym.make(env.spec) "
+                "cannot rebuild an env that reads it: build the env again with "
+                "RewardRelabelWrapper(env, schedule=<the learner's schedule>, ...) or make_env(task, schedule=...))"
+            )
         gym.utils.RecordConstructorArgs.__init__(
             self,
             success_reward=success_reward,
@@ -118,14 +209,15 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
             bonus=bonus,
             gamma=gamma,
             mode=mode,
+            allow_above_bound=allow_above_bound,
+            **recorded,
         )
         gym.Wrapper.__init__(self, env)
         self.success_reward = validate_success_reward(success_reward)
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
-        if success_fn is not None and not callable(success_fn):
-            raise InvalidParameterError(f"`success_fn` should be callable. Received {success_fn!r}")
-        self.success_key, self.success_fn = success_key, success_fn
+        fn = _load_success_fn(success_fn) if isinstance(success_fn, str) else success_fn
+        self.success_key, self.success_fn = success_key, fn
         self.terminate_on_success, self.keep_env_reward = bool(terminate_on_success), bool(keep_env_reward)
         self.gamma = validate_gamma(gamma)
         if schedule is None:
@@ -143,7 +235,12 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         self._warn_undiscounted = shared is None and bonus is None and gamma is None
         if self._warn_undiscounted:
             bonus = max_bonus(self.success_reward, self.horizon)
-        self.schedule = make_schedule(shared, bonus, self.horizon, self.success_reward, gamma)
+        # only an explicit True reaches make_schedule, which refuses it beside a learner's schedule
+        # (that schedule was checked, or not, where it was built)
+        if not isinstance(allow_above_bound, bool | np.bool_):
+            raise InvalidParameterError(f"`allow_above_bound` should be True or False. Received {allow_above_bound!r}")
+        above = {"allow_above_bound": True} if allow_above_bound else {}
+        self.schedule = make_schedule(shared, bonus, self.horizon, self.success_reward, gamma, **above)
         self._rewards: list[float] = []
 
     def _success(self, obs: Any, reward: SupportsFloat, term: bool, trunc: bool, info: dict[str, Any]) -> bool:

@@ -132,7 +132,7 @@ def test_inside_gymnasium_vector_env() -> None:
         ({"bonus": 30.0, "gamma": 0.95}, r"above the bound of eq. \(1\), 17.1025"),
         ({"gamma": 2.0}, r"`gamma` should be in the interval \(0, 1\]. Received 2.0"),
         ({"mode": "x"}, r"`mode` should be one of"),
-        ({"success_fn": 3}, r"`success_fn` should be callable. Received 3"),
+        ({"success_fn": 3}, r"`success_fn` should be callable or an import path 'module:function'. Received 3"),
     ],
 )
 def test_bad_inputs(kwargs: dict, match: str) -> None:
