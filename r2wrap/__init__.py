@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from r2wrap._version import __version__
 from r2wrap.bound import check_bonus, max_bonus, no_delay_bonus
 from r2wrap.episodes import Episode, EpisodeEnd, EpisodeRelabeler, episode_end
 from r2wrap.errors import (
@@ -26,8 +27,6 @@ from r2wrap.errors import (
 from r2wrap.relabel import bonus_mask, relabel_rewards, steps_to_end
 from r2wrap.schedule import BonusSchedule
 from r2wrap.wrapper import SUCCESS_KEYS, RewardRelabelWrapper
-
-__version__ = "0.1.0"
 
 __all__ = [
     "SUCCESS_KEYS",

@@ -38,15 +38,22 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from r2wrap.datasets import SHIPPED, list_dataset_ids, search_roots
+    from r2wrap.datasets import SHIPPED, list_dataset_ids
+    from r2wrap.datasets.load import build_command
+    from r2wrap.datasets.location import in_clone, search_locations
 
     found = list_dataset_ids()
-    print("searched: " + ", ".join(str(r) for r in search_roots()))
+    print("search order (the first that has an id wins):")
+    for i, loc in enumerate(search_locations(), 1):
+        print(f"  {i}. {loc.describe()}")
     for ds_id, folder in found.items():
         print(f"{ds_id}  {folder}")
-    for ds_id in SHIPPED:
-        if ds_id not in found:
-            print(f"{ds_id}  (shipped, not found: run datasets/build_all.py)")
+    missing = [ds_id for ds_id in SHIPPED if ds_id not in found]
+    for ds_id in missing:
+        print(f"{ds_id}  (shipped, not found: `{build_command(ds_id)}` rebuilds it)")
+    if missing:
+        clone = " or `python datasets/build_all.py` in a clone" if in_clone() else ""
+        print(f'{len(missing)} shipped dataset(s) not found: pip install "r2wrap[datasets]"{clone}')
     return 0
 
 

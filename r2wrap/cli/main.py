@@ -11,6 +11,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from r2wrap._version import __version__
 from r2wrap.errors import R2Error
 
 SUBCOMMANDS = ("train", "compare", "bench", "datasets", "check")
@@ -19,6 +20,7 @@ SUBCOMMANDS = ("train", "compare", "bench", "datasets", "check")
 def build_parser() -> argparse.ArgumentParser:
     """The full parser, with every sub-command that can be imported."""
     parser = argparse.ArgumentParser(prog="r2wrap", description="R² (Reward Relabelling) toolkit")
+    parser.add_argument("--version", action="version", version=f"r2wrap {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="{" + ",".join(SUBCOMMANDS) + "}")
     for name in SUBCOMMANDS:
         try:

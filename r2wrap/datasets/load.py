@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import json
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -11,20 +12,79 @@ import numpy as np
 
 from r2wrap._deps import require
 from r2wrap.datasets.digest import content_digest, file_sha256, read_checksums
-from r2wrap.datasets.location import dataset_dir, list_dataset_ids, search_roots
+from r2wrap.datasets.location import dataset_dir, in_clone, list_dataset_ids, search_locations
 from r2wrap.errors import CorruptDatasetError, InvalidParameterError
 
-__all__ = ["CorruptDatasetError", "check_content", "iter_episodes", "load", "open_checked"]
+__all__ = [
+    "CorruptDatasetError",
+    "build_command",
+    "check_content",
+    "iter_episodes",
+    "load",
+    "not_found_error",
+    "open_checked",
+]
 
 
-def _unknown(dataset_id: str) -> InvalidParameterError:
+def build_command(dataset_id: str) -> str | None:
+    """The ``r2wrap datasets build`` line that writes ``dataset_id``, or None when no expert records it.
+
+    Example:
+        >>> build_command("r2wrap/metaworld-reach-v3/expert-v1")
+        'r2wrap datasets build metaworld/reach-v3 --expert-version 1'
+        >>> build_command("r2wrap/metaworld-reach-v3/expert-v7") is None  # reach-v3 has experts 0 and 1
+        True
+    """
+    from r2wrap.datasets.ids import dataset_version, parse_dataset_id
+    from r2wrap.experts import EXPERT_VERSIONS
+
+    try:
+        task, noise = parse_dataset_id(dataset_id)
+        version = dataset_version(dataset_id)
+    except InvalidParameterError:
+        return None
+    if version != 0 and version not in EXPERT_VERSIONS.get(task, {}):
+        return None
+    return "r2wrap datasets build " + " ".join(
+        [task, *([f"--noise {noise:g}"] if noise else []), *([f"--expert-version {version}"] if version else [])]
+    )
+
+
+def not_found_error(dataset_id: str) -> InvalidParameterError:
+    """The error for a dataset found nowhere: every place looked in, and how to get it.
+
+    Note:
+        A shipped id says ``pip install "r2wrap[datasets]"`` and the build command; an id an expert
+        can record (``r2wrap/metaworld-push-v3/expert-v0``) says the build command; any other id is
+        unknown, with the closest known ids (``difflib``) and the valid ones.
+
+    Example:
+        >>> print(str(not_found_error("r2wrap/metaworld-reach-v3/expert-v9")).split("; valid")[0])
+        unknown dataset 'r2wrap/metaworld-reach-v3/expert-v9'; closest: r2wrap/metaworld-reach-v3/expert-v1
+        >>> print(str(not_found_error("r2wrap/metaworld-push-v3/expert-v0")).split(". ")[-1].split(" (")[0])
+        Build it with `r2wrap datasets build metaworld/push-v3`
+    """
     from r2wrap.datasets.ids import SHIPPED
 
     found = list(list_dataset_ids())
-    valid = found + [i for i in SHIPPED if i not in found]
-    roots = ", ".join(str(r) for r in search_roots()) or "(none exist)"
+    known = found + [i for i in SHIPPED if i not in found]
+    looked = f"looked in: {'; '.join(loc.describe() for loc in search_locations())}"
+    build = build_command(dataset_id)
+    if dataset_id in SHIPPED:
+        clone = " (in a clone: python datasets/build_all.py)" if in_clone() else ""
+        return InvalidParameterError(
+            f"dataset {dataset_id!r} ships with r2wrap but is not installed ({looked}). Install it with "
+            f'pip install "r2wrap[datasets]", or rebuild it with `{build}`{clone}'
+        )
+    if build is not None:
+        return InvalidParameterError(
+            f"dataset {dataset_id!r} was not found ({looked}). Build it with `{build}` "
+            "(it writes to $MINARI_DATASETS_PATH, else ~/.minari/datasets)"
+        )
+    close = difflib.get_close_matches(dataset_id, known, n=1, cutoff=0.6)
+    head = f"closest: {close[0]}; " if close else ""
     return InvalidParameterError(
-        f"unknown dataset {dataset_id!r}; valid: {', '.join(valid)} (searched {roots}; "
+        f"unknown dataset {dataset_id!r}; {head}valid: {', '.join(known)} ({looked}; "
         "build one with `r2wrap datasets build TASK`)"
     )
 
@@ -61,12 +121,13 @@ def load(dataset_id: str, *, verify: bool = True) -> Any:
     """Load an r2wrap dataset as a ``minari.MinariDataset``, checking its arrays against its digest.
 
     Note:
-        Searched, in order: ``MINARI_DATASETS_PATH`` (when set), ``R2WRAP_DATASETS_PATH`` (when
-        set), the repository's ``datasets/minari`` folder (the shipped datasets; found relative to
-        the installed package, so an editable install or a source checkout needs no setting), and
-        Minari's default ``~/.minari/datasets`` (when ``MINARI_DATASETS_PATH`` is unset). A wheel does
-        not carry it: point ``R2WRAP_DATASETS_PATH`` at a clone's ``datasets/minari`` or rebuild
-        them with ``r2wrap datasets build``.
+        Searched, in order (the first that has the id wins): ``$MINARI_DATASETS_PATH`` (when set),
+        ``$R2WRAP_DATASETS_PATH`` (when set), the source tree's ``datasets/minari`` (only when r2wrap
+        is imported from a clone, so an editable install needs no setting), the installed
+        ``r2wrap-datasets`` package (``pip install "r2wrap[datasets]"``, found through
+        ``importlib.resources``), and Minari's default ``~/.minari/datasets`` (when
+        ``MINARI_DATASETS_PATH`` is unset). :func:`r2wrap.datasets.location.search_locations` lists
+        them; an id found nowhere raises an error naming each place and how to get the dataset.
 
         With ``verify=True`` (the default) every episode is read once and the content digest of its
         arrays is compared with the ``content_sha256`` that the build stored in the metadata (about
@@ -85,8 +146,9 @@ def load(dataset_id: str, *, verify: bool = True) -> Any:
         verify: check the arrays against the metadata's content digest (False: trust the file).
 
     Raises:
-        InvalidParameterError: an id found nowhere (the message lists the valid ones), or a
-            ``verify`` that is not a bool.
+        InvalidParameterError: an id found nowhere (the message names every place looked in and how
+            to install or build it; for an id no expert records, the closest known id and the valid
+            ones), or a ``verify`` that is not a bool.
         CorruptDatasetError: the files are there but unreadable, or their arrays differ from the
             digest (the message names the file and both digests).
     """
@@ -94,7 +156,7 @@ def load(dataset_id: str, *, verify: bool = True) -> Any:
         raise InvalidParameterError(f"`verify` should be True or False. Received {verify!r}")
     folder = dataset_dir(str(dataset_id))
     if folder is None:
-        raise _unknown(str(dataset_id))
+        raise not_found_error(str(dataset_id))
     dataset = open_checked(folder)
     if verify:
         check_content(dataset, list(iter_episodes(dataset)))

@@ -10,7 +10,7 @@ import numpy as np
 
 from r2wrap.datasets.convert import episode_success
 from r2wrap.datasets.digest import content_digest, file_sha256, read_checksums
-from r2wrap.datasets.load import _unknown, iter_episodes, open_checked
+from r2wrap.datasets.load import iter_episodes, not_found_error, open_checked
 from r2wrap.datasets.location import dataset_dir
 from r2wrap.datasets.spaces import check_spaces
 from r2wrap.errors import R2Error
@@ -103,7 +103,7 @@ def verify(dataset_id: str) -> list[Check]:
     """
     folder = dataset_dir(dataset_id)
     if folder is None:
-        raise _unknown(dataset_id)
+        raise not_found_error(dataset_id)
     root = folder.parents[len(Path(dataset_id).parts) - 1]
     checks = _file_checks(folder, root, dataset_id)
     dataset = open_checked(folder)
