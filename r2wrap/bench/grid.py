@@ -18,8 +18,16 @@ The format (every key but ``tasks`` and ``methods`` is optional)::
       - {horizon: 5, bonus_scale: [0.25, 0.5, 1, 1.5]}
 
 A list in ``sweep`` is the values to sweep (a list-valued setting such as ``net_arch`` is written as a
-list of lists); a scalar fixes the setting for that product. Settings are merged in this order, later
-winning: the top-level options, ``set``, the task's, the method's, the sweep's.
+list of lists); a scalar fixes the setting for that product.
+
+**Which value wins.** A setting can be spelled several ways: a learner setting as ``learning_rate``,
+``hyper.learning_rate`` or inside ``hyper: {learning_rate: ...}``; an env option as ``env.x``,
+``env_options.x`` or inside ``env_options: {x: ...}``. Each layer is first read into one key space
+(``steps``-like run options by name, ``hyper.<key>``, ``env_options.<key>``), so the spelling never
+decides; a layer that gives one setting twice is refused. The layers then merge in this order, later
+winning, one setting at a time: the top-level options, ``set``, the task's, the method's, and the
+sweep's last, so a run trains with the values its folder name gives. A value that is a mapping
+(``replay_buffer_kwargs``) is replaced whole, not merged key by key.
 """
 
 from __future__ import annotations
@@ -149,15 +157,16 @@ def expand_grid(data: Mapping[str, Any], *, default_name: str = "grid") -> Grid:
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name:
         raise InvalidParameterError(f"grid: `name` should be a non-empty string. Received {name!r}")
-    tasks = _named_mapping("tasks", data.get("tasks"))
-    methods = _named_mapping("methods", data.get("methods"))
+    tasks = {t: _canonical(f"tasks.{t}", s) for t, s in _named_mapping("tasks", data.get("tasks")).items()}
+    methods = {m: _canonical(f"methods.{m}", s) for m, s in _named_mapping("methods", data.get("methods")).items()}
     seeds = _seeds(data.get("seeds", [0]))
     base: dict[str, Any] = {k: data[k] for k in _OPTIONS if k in data}
-    base.update(_settings("set", data.get("set")))
+    base.update(_canonical("set", _settings("set", data.get("set"))))
     sweeps = _sweeps(data.get("sweep"))
+    combos = [_canonical(where, values) for where, values in _combinations(sweeps)]
     swept: list[str] = []
-    for sub in sweeps:
-        swept += [k for k in sub if k not in swept]
+    for values in combos:
+        swept += [_display(k) for k in values if _display(k) not in swept]
 
     from r2wrap.baselines import METHODS
 
@@ -170,7 +179,7 @@ def expand_grid(data: Mapping[str, Any], *, default_name: str = "grid") -> Grid:
     for seed in seeds:
         for task, task_set in tasks.items():
             for method, method_set in methods.items():
-                for values in _combinations(sweeps):
+                for values in combos:
                     spec = _spec(task, method, seed, {**base, **task_set, **method_set}, values, swept)
                     old = runs.get(spec.name)
                     if old is not None and old.config != spec.config:
@@ -262,38 +271,90 @@ def _sweeps(value: Any) -> list[dict[str, list[Any]]]:
     return out
 
 
-def _combinations(sweeps: list[dict[str, list[Any]]]) -> list[dict[str, Any]]:
+def _combinations(sweeps: list[dict[str, list[Any]]]) -> list[tuple[str, dict[str, Any]]]:
     out = []
-    for sub in sweeps:
+    for i, sub in enumerate(sweeps):
         keys = list(sub)
+        where = f"sweep[{i}]" if len(sweeps) > 1 else "sweep"
         for combo in itertools.product(*(sub[k] for k in keys)):
-            out.append(dict(zip(keys, combo, strict=True)))
+            out.append((where, dict(zip(keys, combo, strict=True))))
     return out
+
+
+def _fields() -> set[str]:
+    from r2wrap.training.config import TrainConfig
+
+    return set(TrainConfig.field_names()) - {"hyper", "env_options", "task"}
+
+
+def _canonical(where: str, layer: Mapping[str, Any]) -> dict[str, Any]:
+    """One layer's settings in one key space: run options by name, ``hyper.<key>``, ``env_options.<key>``.
+
+    Example:
+        >>> _canonical("set", {"learning_rate": 1e-3, "env.x": 1, "hyper": {"tau": 0.01}, "steps": 9})
+        {'hyper.learning_rate': 0.001, 'env_options.x': 1, 'hyper.tau': 0.01, 'steps': 9}
+        >>> _canonical("set", {"learning_rate": 1e-3, "hyper.learning_rate": 0.01})
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: grid: `set` gives hyper.learning_rate twice, as `learning_rate` ...
+    """
+    fields = _fields()
+    out: dict[str, Any] = {}
+    spelled: dict[str, str] = {}
+    for key, value in layer.items():
+        if key in ("hyper", "env_options"):
+            if not isinstance(value, Mapping):
+                raise InvalidParameterError(f"grid: `{key}` should be a mapping. Received {value!r} ({where})")
+            items = [(f"{key}.{k}", f"{key}: {{{k}}}", v) for k, v in value.items()]
+        elif key.startswith("hyper."):
+            items = [(key, key, value)]
+        elif key.startswith(("env_options.", "env.")):
+            items = [(f"env_options.{key.partition('.')[2]}", key, value)]
+        elif key in fields or key == BONUS_SCALE:
+            items = [(key, key, value)]
+        else:
+            items = [(f"hyper.{key}", key, value)]
+        for canon, spelling, v in items:
+            if canon in out:
+                raise InvalidParameterError(
+                    f"grid: `{where}` gives {canon} twice, as `{spelled[canon]}` and as `{spelling}`: keep one"
+                )
+            out[canon], spelled[canon] = v, spelling
+    return out
+
+
+def _display(canon: str) -> str:
+    """A setting's name in run names and ``results.csv``: ``learning_rate``, ``env.x``, ``steps``.
+
+    Example:
+        >>> _display("hyper.learning_rate"), _display("env_options.max_episode_steps"), _display("bonus_scale")
+        ('learning_rate', 'env.max_episode_steps', 'bonus_scale')
+    """
+    group, _, key = canon.partition(".")
+    if group == "hyper" and key and key not in _fields() and key != BONUS_SCALE:
+        return key
+    if group == "env_options" and key:
+        return f"env.{key}"
+    return canon
 
 
 # ---------------------------------------------------------------------------------------------- one run
 def _spec(task: str, method: str, seed: int, fixed: dict[str, Any], swept: dict[str, Any], order: list[str]) -> RunSpec:
+    """One run: ``fixed`` (the merged layers) and then ``swept``, both already in one key space."""
     from r2wrap.training.config import TrainConfig
 
-    merged = {**fixed, **swept}
-    settings = {k: swept[k] for k in order if k in swept}
+    merged = {**fixed, **swept}  # the sweep last: the name's values are the values trained with
+    named = {_display(k): v for k, v in swept.items()}
+    settings = {k: named[k] for k in order if k in named}
     where = f"run {task} {method} seed {seed} {settings}" if settings else f"run {task} {method} seed {seed}"
     values: dict[str, Any] = {"task": task, "method": method, "seed": seed, "hyper": {}, "env_options": {}}
-    fields = set(TrainConfig.field_names()) - {"hyper", "env_options", "task"}
     scale = merged.pop(BONUS_SCALE, None)
     for key, value in merged.items():
-        if key.startswith("hyper."):
-            values["hyper"][key.removeprefix("hyper.")] = value
-        elif key.startswith(("env_options.", "env.")):
-            values["env_options"][key.partition(".")[2]] = value
-        elif key in ("hyper", "env_options"):
-            if not isinstance(value, Mapping):
-                raise InvalidParameterError(f"grid: `{key}` should be a mapping. Received {value!r} ({where})")
-            values[key].update(value)
-        elif key in fields:
-            values[key] = value
+        group, _, name = key.partition(".")
+        if group in ("hyper", "env_options") and name:
+            values[group][name] = value
         else:
-            values["hyper"][key] = value
+            values[key] = value
     values["demos"] = _demos(values.get("demos", "auto"), task, method, where)
     if scale is not None:
         values["hyper"]["bonus"] = _scaled_bonus(scale, method, values["hyper"], where)
