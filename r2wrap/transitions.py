@@ -17,10 +17,10 @@ class Transitions:
     """Whole episodes as flat arrays, episodes laid end to end (N transitions in all).
 
     Attributes:
-        observations: (N, *obs_shape).
-        actions: (N, *action_shape).
+        observations: ``(N, *obs_shape)``.
+        actions: ``(N, *action_shape)``.
         rewards: (N,) the rewards as labelled (R² labels when the producer applied them).
-        next_observations: (N, *obs_shape).
+        next_observations: ``(N, *obs_shape)``.
         terminations: (N,) bool.
         truncations: (N,) bool.
         steps_to_end: (N,) int, distance to the final transition of the episode (0 there).

@@ -1,0 +1,177 @@
+"""Sphinx glue for r2wrap's API pages: names resolve to where the reader finds them documented.
+
+r2wrap documents each object once, under the public name a user imports (``r2wrap.EpisodeEnd``,
+``r2wrap.sb3.R2Callback``), while its docstrings cite the defining module
+(``r2wrap.episodes.episode_end``) or a helper that is not part of the public API
+(``r2wrap.sb3.boundaries.broken_episodes``). This extension
+
+- resolves a cross-reference to any r2wrap object to the page that documents that same object,
+  whatever path the docstring used;
+- renders a reference to an r2wrap object that exists but has no API entry as plain code,
+  without a link (a name that does not exist at all still warns, so typos are caught);
+- gives a module-level constant documented by ``autodata`` under its public name the ``#:``
+  comment written beside its definition in the defining module;
+- reads the first line of an attribute's or property's docstring as text, not as
+  ``type: description``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import pkgutil
+from typing import Any
+
+from docutils import nodes
+from sphinx.application import Sphinx
+from sphinx.ext.napoleon.docstring import GoogleDocstring
+from sphinx.pycode import ModuleAnalyzer
+from sphinx.util.nodes import make_refnode
+
+PACKAGE = "r2wrap"
+
+
+def import_object(path: str) -> tuple[bool, Any]:
+    """Import ``a.b.C.d`` as deep as modules go, then walk attributes; ``(found, object)``."""
+    parts = path.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj: Any = importlib.import_module(".".join(parts[:cut]))
+        except Exception:  # noqa: BLE001 - an optional extra or a non-module prefix
+            continue
+        try:
+            for attr in parts[cut:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return False, None
+        return True, obj
+    return False, None
+
+
+def _unwrap(obj: Any) -> Any:
+    return getattr(obj, "fget", None) or getattr(obj, "__func__", None) or obj
+
+
+def _documented(app: Sphinx) -> dict[int, str]:
+    """``id(object) -> documented full name`` for every r2wrap object of the Python domain."""
+    env = app.env
+    cached = getattr(env, "_r2wrap_documented", None)
+    if cached is not None:
+        return cached
+    out: dict[int, str] = {}
+    for name, entry in env.get_domain("py").objects.items():  # type: ignore[attr-defined]
+        if not name.startswith(PACKAGE) or entry.aliased:
+            continue
+        found, obj = import_object(name)
+        if found and not isinstance(obj, int | float | str | bool) and obj is not None:
+            out.setdefault(id(_unwrap(obj)), name)
+    env._r2wrap_documented = out  # type: ignore[attr-defined]
+    return out
+
+
+def _candidates(target: str, node: nodes.Element) -> list[str]:
+    """The full paths a reference may mean: as written, or relative to the module/class in context."""
+    names = [target.lstrip(".~")]
+    module, klass = node.get("py:module"), node.get("py:class")
+    if module:
+        if klass:
+            names.append(f"{module}.{klass}.{names[0]}")
+        names.append(f"{module}.{names[0]}")
+    return [n for n in names if n.startswith(PACKAGE)]
+
+
+def _submodule_attr(module: str, name: str) -> tuple[bool, Any]:
+    """Find ``name`` (no dots) in ``module`` or any of its submodules (a helper cited by its short name)."""
+    found, mod = import_object(module)
+    if not found or not hasattr(mod, "__path__"):
+        return False, None
+    for info in pkgutil.walk_packages(mod.__path__, prefix=f"{module}."):
+        try:
+            sub = importlib.import_module(info.name)
+        except Exception:  # noqa: BLE001 - an optional extra that is not installed
+            continue
+        if hasattr(sub, name):
+            return True, getattr(sub, name)
+    return False, None
+
+
+def resolve_missing(app: Sphinx, env: Any, node: nodes.Element, contnode: nodes.Element) -> nodes.Element | None:
+    """``missing-reference``: link an r2wrap object to its API entry, or render it unlinked."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    documented = _documented(app)
+    py_objects = env.get_domain("py").objects
+    exists = False
+    for path in _candidates(target, node):
+        found, obj = import_object(path)
+        if not found and "." not in target.lstrip(".~") and node.get("py:module"):
+            found, obj = _submodule_attr(node["py:module"], target.lstrip(".~"))
+        if not found:
+            continue
+        exists = True
+        name = documented.get(id(_unwrap(obj)))
+        if name is not None:
+            entry = py_objects[name]
+            return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, name)
+    if exists:
+        return contnode  # an r2wrap object without an API entry of its own: plain code, no link
+    return None
+
+
+def _attr_docs() -> dict[tuple[str, int], list[str]]:
+    """``(name, id(value)) -> #: comment`` for every module-level constant of r2wrap's modules."""
+    out: dict[tuple[str, int], list[str]] = {}
+    root = importlib.import_module(PACKAGE)
+    for info in pkgutil.walk_packages(root.__path__, prefix=f"{PACKAGE}."):
+        try:
+            module = importlib.import_module(info.name)
+            docs = ModuleAnalyzer.for_module(info.name).find_attr_docs()
+        except Exception:  # noqa: BLE001 - an optional extra that is not installed
+            continue
+        for (scope, attr), lines in docs.items():
+            if scope == "" and hasattr(module, attr):
+                out.setdefault((attr, id(getattr(module, attr))), list(lines))
+    return out
+
+
+_ATTR_DOCS: dict[tuple[str, int], list[str]] | None = None
+
+
+def _is_type_doc(obj: Any, lines: list[str]) -> bool:
+    """Whether ``lines`` are only the docstring of the value's type (``dict``'s, a dataclass's)."""
+    type_doc = inspect.getdoc(type(obj))
+    text = "\n".join(lines).strip()
+    return not text or (type_doc is not None and text == type_doc.strip())
+
+
+def fill_data_docs(app: Sphinx, what: str, name: str, obj: Any, options: Any, lines: list[str]) -> None:
+    """``autodoc-process-docstring``: a constant re-exported by a package keeps its ``#:`` comment.
+
+    Without one, the docstring of the value's type (``tuple``'s, ``dict``'s) is dropped: it says
+    nothing about the constant.
+    """
+    global _ATTR_DOCS
+    if what != "data" or not _is_type_doc(obj, lines):
+        return
+    if _ATTR_DOCS is None:
+        _ATTR_DOCS = _attr_docs()
+    lines[:] = _ATTR_DOCS.get((name.rsplit(".", 1)[-1], id(obj)), [])
+
+
+def _attribute_docstring(self: GoogleDocstring) -> list[str]:
+    """Napoleon's attribute parser without its ``type: description`` first line.
+
+    r2wrap types its attributes and properties with annotations; their docstrings often open with
+    ``ζ: the success rate ...``, which Napoleon would otherwise read as a type named "ζ".
+    """
+    lines = self._dedent(self._consume_to_end())
+    return self._format_field("", "", type(self)(lines, self._config).lines())
+
+
+def setup(app: Sphinx) -> dict[str, Any]:
+    GoogleDocstring._parse_attribute_docstring = _attribute_docstring  # type: ignore[method-assign]
+    app.connect("missing-reference", resolve_missing, priority=900)
+    # before napoleon (priority 500), so the comment is read as a Google-style docstring too
+    app.connect("autodoc-process-docstring", fill_data_docs, priority=100)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
