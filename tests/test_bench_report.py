@@ -113,12 +113,13 @@ def test_report_table_results_and_rliable_aggregates_by_hand(tmp_path: Path) -> 
     for name in ("aggregate.md", "aggregate.png", "profiles.png", "curves-t1.png", "curves-t2.png"):
         assert (root / name).is_file(), name
     assert (root / "curves-t1.png").read_bytes()[:4] == b"\x89PNG"
-    assert "| b | 2 | 0.350 [" in (root / "aggregate.md").read_text()
+    assert "| b | 2 | 0 | 0.350 [" in (root / "aggregate.md").read_text()
 
     from r2wrap.bench.aggregate import improvement_probabilities
     from r2wrap.bench.results import collect_runs, final_scores
 
-    scores, tasks, _ = final_scores(collect_runs(root)[0])
+    finals = final_scores(collect_runs(root)[0])
+    scores, tasks = finals.scores, finals.tasks
     assert tasks == ["t1", "t2"] and scores["a"].tolist() == [[1, 0.8], [1, 0.6]]
     assert improvement_probabilities(scores, "b", reps=50)["a"][0] == pytest.approx(1.0)
     with pytest.raises(InvalidParameterError, match=r"`--baseline` should be one of \['a', 'b'\]. Received 'c'"):

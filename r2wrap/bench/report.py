@@ -30,6 +30,8 @@ class Report:
     aggregates: dict[str, dict[str, float]] = field(default_factory=dict)
     improvement: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     figure2: list[dict[str, Any]] = field(default_factory=list)
+    unfinished: dict[str, list[str]] = field(default_factory=dict)
+    """group -> its unfinished runs, left out of ``aggregates`` and ``improvement``."""
 
 
 def write_report(
@@ -66,7 +68,9 @@ def write_report(
         raise InvalidParameterError(f"`DIR` {str(root)!r} holds no run folder with a curve.csv")
     n = agg.REPS if reps is None else int(reps)
     rep = Report()
-    scores, tasks, seeds_of = final_scores(records)
+    finals = final_scores(records)
+    scores, tasks, seeds_of = finals.scores, finals.tasks, finals.seeds
+    rep.unfinished = finals.unfinished
     groups = list(scores)
     base_group = baseline if baseline is not None else (groups[0] if groups else "")
     if groups and base_group not in scores:  # checked before any figure is drawn
@@ -83,7 +87,7 @@ def write_report(
         "Cells: final success rate / iterations to converge (environment steps; the first evaluation from "
         "which the running mean of 3 evaluations stays within 0.05 of its final value, "
         "`r2wrap.bench.iterations_to_converge`), mean ± std over seeds (population std), (seeds); "
-        "`*`: a run is not finished."
+        "`*`: a run is not finished (left out of the aggregate scores)."
     )
     every = run_table(records, order=METHODS)
     text = f"# {base.name}\n\n{rep.table}\n\n{note}\n\n## Every run, beside the paper\n\n{every}\n"
@@ -99,7 +103,7 @@ def write_report(
         rep.aggregates = agg.aggregates(scores, reps=n)
         rep.improvement = agg.improvement_probabilities(scores, base_group, reps=n)
         path = base / "aggregate.md"
-        atomic_write_text(path, _aggregate_md(rep, tasks, seeds_of, base_group))
+        atomic_write_text(path, _aggregate_md(rep, tasks, seeds_of, base_group, _left_out(finals.unfinished)))
         rep.files.append(path)
         plots.plot_aggregates(rep.aggregates, base / "aggregate.png", tasks=len(tasks))
         taus, profiles, cis = agg.performance_profiles(scores, reps=n)
@@ -115,6 +119,8 @@ def write_report(
         atomic_write_text(path, "\n".join(lines) + "\n")
         rep.files.append(path)
     echo(text.rstrip())
+    if finals.left_out:
+        echo(f"\n{_left_out(finals.unfinished)}")
     for f in rep.files:
         echo(f"wrote {f}")
     return rep
@@ -128,22 +134,31 @@ def _status(base: Path) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
-def _aggregate_md(rep: Report, tasks: list[str], seeds_of: dict[str, list[int]], baseline: str) -> str:
+def _left_out(unfinished: dict[str, list[str]]) -> str:
+    """The sentence that says which unfinished runs the aggregate scores leave out."""
+    names = [n for group in unfinished.values() for n in group]
+    if not names:
+        return "Unfinished runs left out: none."
+    return f"Unfinished runs left out of the aggregate scores: {len(names)} ({', '.join(names)})."
+
+
+def _aggregate_md(rep: Report, tasks: list[str], seeds_of: dict[str, list[int]], baseline: str, left_out: str) -> str:
     lines = [
         f"# Aggregate scores over {len(tasks)} task(s): {', '.join(tasks)}",
         "",
-        "Final success rate of each run; 95 % stratified-bootstrap CIs (rliable).",
+        "Final success rate of each finished run; 95 % stratified-bootstrap CIs (rliable). " + left_out,
         "",
-        "| method | runs per task | IQM [95 % CI] | optimality gap [95 % CI] | P(better than "
+        "| method | runs per task | unfinished, left out | IQM [95 % CI] | optimality gap [95 % CI] | P(better than "
         + baseline
         + ") [95 % CI] |",
-        "|---|---|---|---|---|",
+        "|---|---|---|---|---|---|",
     ]
     for g, a in rep.aggregates.items():
         p = rep.improvement.get(g)
         pi = f"{p[0]:.2f} [{p[1]:.2f}, {p[2]:.2f}]" if p else "–"
         lines.append(
-            f"| {g} | {len(seeds_of[g])} | {a['iqm']:.3f} [{a['iqm_low']:.3f}, {a['iqm_high']:.3f}] | "
+            f"| {g} | {len(seeds_of[g])} | {len(rep.unfinished.get(g, []))} | "
+            f"{a['iqm']:.3f} [{a['iqm_low']:.3f}, {a['iqm_high']:.3f}] | "
             f"{a['optimality_gap']:.3f} [{a['optimality_gap_low']:.3f}, {a['optimality_gap_high']:.3f}] | {pi} |"
         )
     return "\n".join(lines) + "\n"

@@ -23,8 +23,10 @@ __all__ = [
     "CONVERGE_WINDOW",
     "RESULT_COLUMNS",
     "TIMING_COLUMNS",
+    "FinalScores",
     "RunRecord",
     "collect_runs",
+    "final_scores",
     "glance_table",
     "iterations_to_converge",
     "run_label",
@@ -299,18 +301,53 @@ def table1(records: Sequence[RunRecord], *, decimals: int = 2) -> str:
     return "\n".join(lines)
 
 
-def final_scores(
-    records: Sequence[RunRecord],
-) -> tuple[dict[str, np.ndarray], list[str], dict[str, list[int]]]:
+@dataclass(frozen=True)
+class FinalScores:
+    """The score matrices of :func:`final_scores` and what was left out of them.
+
+    Attributes:
+        scores: group -> final success rates, array (seeds × tasks).
+        tasks: the tasks (columns), those every group has.
+        seeds: group -> the seeds (rows).
+        unfinished: group -> the names of its unfinished runs, left out.
+    """
+
+    scores: dict[str, np.ndarray]
+    tasks: list[str]
+    seeds: dict[str, list[int]]
+    unfinished: dict[str, list[str]] = field(default_factory=dict)
+
+    @property
+    def left_out(self) -> int:
+        """How many unfinished runs were left out."""
+        return sum(len(names) for names in self.unfinished.values())
+
+
+def final_scores(records: Sequence[RunRecord]) -> FinalScores:
     """Final success rates as rliable's score matrices: group -> array (seeds × tasks).
 
     Note:
-        Only tasks every group has, and for each group only the seeds it finished on every one of
-        them, enter (rliable needs full matrices); the returned seeds say which.
+        An unfinished run (``complete`` False) is left out: its last evaluation is not a final score,
+        and counting it would pull the aggregates towards where training stopped. Then only tasks
+        every group has, and for each group only the seeds it finished on every one of them, enter
+        (rliable needs full matrices); the returned seeds say which, ``unfinished`` which runs were
+        left out.
+
+    Example:
+        >>> curve = lambda v: [{"step": "0", "success_rate": "0"}, {"step": "1000", "success_rate": str(v)}]
+        >>> recs = [RunRecord(f"t/r2-seed{s}", "t", "r2", s, {}, curve(v), s < 2) for s, v in enumerate([1, 1, 0])]
+        >>> fs = final_scores(recs)
+        >>> fs.scores["r2"].tolist(), fs.seeds, fs.left_out, fs.unfinished
+        ([[1.0], [1.0]], {'r2': [0, 1]}, 1, {'r2': ['t/r2-seed2']})
     """
-    tasks = [t for t in dict.fromkeys(r.task for r in records)]
-    by: dict[str, dict[str, dict[int, float]]] = {}
+    unfinished: dict[str, list[str]] = {}
     for r in records:
+        if not r.complete:
+            unfinished.setdefault(r.group, []).append(r.name)
+    finished = [r for r in records if r.complete]
+    tasks = [t for t in dict.fromkeys(r.task for r in finished)]
+    by: dict[str, dict[str, dict[int, float]]] = {}
+    for r in finished:
         by.setdefault(r.group, {}).setdefault(r.task, {})[r.seed] = r.rates[-1]
     common = [t for t in tasks if all(t in per_task for per_task in by.values())]
     scores, seeds_of = {}, {}
@@ -319,7 +356,7 @@ def final_scores(
         if seeds:
             scores[g] = np.array([[per_task[t][s] for t in common] for s in seeds], dtype=float)
             seeds_of[g] = seeds
-    return scores, common, seeds_of
+    return FinalScores(scores, common, seeds_of, unfinished)
 
 
 def curve_matrix(runs: Sequence[RunRecord]) -> tuple[list[int], np.ndarray]:
@@ -456,7 +493,7 @@ def glance_table(
     Note:
         ``row(record)`` names a run's row, or returns None to leave it out (default: the method, for
         runs without settings). Rows follow ``order``, then the others by name; the columns ``tasks``,
-        then the others in first-appearance order.
+        then the others in first-appearance order. ``*`` marks a cell with an unfinished run.
 
     Example:
         >>> curve = [{"step": "0", "success_rate": "0"}, {"step": "15000", "success_rate": "0.5"}]
@@ -485,6 +522,7 @@ def glance_table(
         cells = []
         for t in cols:
             runs = by[t].get(m)
-            cells.append(f"{np.mean([r.rates[-1] for r in runs]):.2f} ({len(runs)})" if runs else "–")
+            star = "" if all(r.complete for r in runs or ()) else "*"
+            cells.append(f"{np.mean([r.rates[-1] for r in runs]):.2f} ({len(runs)}){star}" if runs else "–")
         lines.append(f"| `{m}` | " + " | ".join(cells) + " |")
     return "\n".join(lines)
