@@ -1,17 +1,29 @@
 # Each target sets up its own virtualenv on a fresh machine.
 VENV ?= .venv
 PY := $(VENV)/bin/python
+# Two install sets: the demo's (what `r2wrap train` needs) and dev's (everything, for the tests).
+DEMO_STAMP := $(VENV)/.installed-demo
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test lint demo bench clean
+.PHONY: venv test lint demo bench dist check-install clean
 
-$(STAMP): pyproject.toml
+# The CPU build of torch lies on disk: install it first so nothing pulls a CUDA build.
+define venv_with_torch
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	# The CPU build of torch lies on disk: install it first so nothing pulls a CUDA build.
 	$(PY) -m pip install -q torch==2.13.0
+endef
+
+$(STAMP): pyproject.toml
+	$(venv_with_torch)
 	$(PY) -m pip install -q -e ".[dev]"
-	touch $(STAMP)
+	touch $(DEMO_STAMP) $(STAMP)
+
+# SB3, Meta-World and Minari; in a clone the datasets come from datasets/minari (no download).
+$(DEMO_STAMP): pyproject.toml
+	$(venv_with_torch)
+	$(PY) -m pip install -q -e ".[sb3,metaworld,minari]"
+	touch $(DEMO_STAMP)
 
 venv: $(STAMP)
 
@@ -24,12 +36,23 @@ test: lint
 	$(VENV)/bin/python -m pytest r2wrap tests -q
 
 # The main job: SAC with R² and the authors' BC term (STIR²) from the shipped demos, about a minute.
-demo: $(STAMP)
+demo: $(DEMO_STAMP)
 	$(VENV)/bin/r2wrap train metaworld/button-press-v3 --method stir2 \
 		--demos r2wrap/metaworld-button-press-v3/expert-v0 --steps 4000 --seed 0
 
 bench: $(STAMP)
 	$(PY) benchmarks/overhead.py
 
+# r2wrap's sdist and wheel, and the r2wrap-datasets ones built from datasets/, checked as PyPI would.
+dist: $(STAMP)
+	rm -rf dist
+	$(PY) -m build --outdir dist .
+	$(PY) -m build --outdir dist datasets
+	$(VENV)/bin/twine check --strict dist/*
+
+# Builds the wheels, installs them into a fresh virtualenv and runs a user's first steps outside the clone.
+check-install: $(STAMP)
+	$(PY) -m pytest tests/test_installed_package.py -m slow -q -p no:cacheprovider
+
 clean:
-	rm -rf $(VENV)
+	rm -rf $(VENV) dist

@@ -81,7 +81,7 @@ def not_found_error(dataset_id: str) -> InvalidParameterError:
             f"dataset {dataset_id!r} was not found ({looked}). Build it with `{build}` "
             "(it writes to $MINARI_DATASETS_PATH, else ~/.minari/datasets)"
         )
-    close = difflib.get_close_matches(dataset_id, known, n=1, cutoff=0.6)
+    close = difflib.get_close_matches(dataset_id, known, n=1, cutoff=0.8)
     head = f"closest: {close[0]}; " if close else ""
     return InvalidParameterError(
         f"unknown dataset {dataset_id!r}; {head}valid: {', '.join(known)} ({looked}; "
