@@ -90,7 +90,7 @@ def test_same_seed_same_observations_and_history_does_not_matter(task: str, envs
 @pytest.mark.parametrize("task", PYBULLET.tasks)
 def test_placement_randomized_every_reset(task: str) -> None:
     env = PyBulletTask(task)
-    env.seed(0)
+    env.seed_next_reset(0)
     objects = np.array([env.reset()[0][25:] for _ in range(5)])
     assert len(np.unique(objects, axis=0)) == 5
 

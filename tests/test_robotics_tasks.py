@@ -49,8 +49,8 @@ def test_make_env_r2_form_and_dict_spaces(task: str) -> None:
     assert space.contains(obs) and info["is_success"] is False
     obs, reward, terminated, truncated, info = env.step(np.zeros(4, dtype=np.float32))
     assert space.contains(obs)
-    # R² form: 0 before the success; Fetch's own reward (-1: not there) is kept in env_reward.
-    assert (reward, terminated, truncated, info["is_success"], info["env_reward"]) == (0.0, False, False, False, -1.0)
+    # R² form: 0 before the success, in the env's own reward (env_reward) too: one scale with compute_reward.
+    assert (reward, terminated, truncated, info["is_success"], info["env_reward"]) == (0.0, False, False, False, 0.0)
     env.close()
 
 
@@ -90,7 +90,7 @@ def test_success_ends_the_episode_with_reward_r() -> None:
         obs, reward, terminated, truncated, info = env.step(expert(obs))
         steps += 1
     assert terminated and not truncated and info["is_success"] is True
-    assert (reward, info["env_reward"], info["r2"]["success"]) == (50.0, 0.0, True)
+    assert (reward, info["env_reward"], info["r2"]["success"]) == (50.0, 50.0, True)
     assert steps < 10
 
 

@@ -4,8 +4,9 @@ What differs from ``gym.make("Meta-World/MT1", env_name=...)`` and why:
 
 - **Seeding.** Meta-World draws a task's goal (and object positions) from the global ``np.random``
   or, once seeded through ``make(..., seed=)``, from its own generator; ``reset(seed=)`` is ignored.
-  Here the draw uses the env's ``np_random``, so ``reset(seed=s)`` and :meth:`MetaWorldTask.seed`
-  both give the same goal sequence and observations for the same ``s``.
+  Here the draw uses the env's ``np_random``, so ``reset(seed=s)`` and :meth:`MetaWorldTask.seed_next_reset`
+  both give the same goal sequence and observations for the same ``s``. There is no old-gym ``seed()``
+  method (Gymnasium's ``check_env`` warns about one).
 - **Goals are resampled on every reset** (that is the task). ``num_goals=N`` instead draws N goals
   once from the seed and picks one of them at each reset, as MT1 does with its 50 — without writing
   ``metaworld._N_GOALS``, which MT1's ``num_goals=`` option overwrites for every later env.
@@ -175,8 +176,12 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         norms = [np.linalg.norm(d, axis=-1, keepdims=True) for d in diffs]
         return np.concatenate([x, *diffs, *norms], axis=-1).astype(np.float32)
 
-    def seed(self, seed: int | None = None) -> None:
-        """Seed the goal stream without resetting: the next ``reset()`` acts as ``reset(seed=seed)``."""
+    def seed_next_reset(self, seed: int | None = None) -> None:
+        """Seed the goal stream without resetting: the next ``reset()`` acts as ``reset(seed=seed)``.
+
+        (Gymnasium's API seeds through ``reset(seed=)``; :func:`r2wrap.tasks.make_env` seeds a task
+        without resetting it, so that its first ``reset()`` is the seeded one.)
+        """
         self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
         self._goals = None
 

@@ -22,9 +22,10 @@ class Suite:
 
     Note:
         The env class named by ``entry_point`` is built as ``cls(task=<name>, **env_options)`` (the
-        name without the prefix) and must have ``seed(seed)``, which seeds the task without
-        resetting (:func:`r2wrap.tasks.make_env` calls it). ``max_episode_steps`` is always an
-        option (the Gymnasium ``TimeLimit``); the others are ``env_options``.
+        name without the prefix) and must have ``seed_next_reset(seed)``, which seeds the task
+        without resetting (:func:`r2wrap.tasks.make_env` calls it), and no old-gym ``seed()``.
+        ``max_episode_steps`` is always an option (the Gymnasium ``TimeLimit``); the others are
+        ``env_options``.
 
     Example:
         >>> METAWORLD.tasks[:2], METAWORLD.gym_id("reach-v3"), METAWORLD.limits["reach-v3"]

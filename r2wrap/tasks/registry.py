@@ -50,6 +50,7 @@ WRAPPER_OPTIONS: tuple[str, ...] = (
     "gamma",
     "schedule",
     "mode",
+    "allow_above_bound",
 )
 
 
@@ -160,7 +161,8 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> gym.Env[Any,
             ``camera_id``, ``width``, ``height``;
             PyBullet: ``render_mode``, ``width``, ``height``); for the wrapper: ``success_reward``
             (R, default 100), ``terminate_on_success``, ``keep_env_reward``, ``horizon``, ``bonus``,
-            ``gamma``, ``schedule``, ``mode``.
+            ``gamma``, ``schedule``, ``mode``, ``allow_above_bound`` (a ``bonus`` above the bound of
+            eq. (1) on purpose).
 
     Raises:
         InvalidParameterError: an unknown task (close matches are listed first) or option.
@@ -181,6 +183,6 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> gym.Env[Any,
         raise InvalidParameterError(f"`max_episode_steps` should be an integer >= 1. Received {steps!r}")
     register_tasks()
     env = RewardRelabelWrapper(gym.make(gym_id(name), **env_kwargs), **wrapper_kwargs)
-    env.unwrapped.seed(seed)  # type: ignore[attr-defined]
+    env.unwrapped.seed_next_reset(seed)  # type: ignore[attr-defined]
     env.action_space.seed(seed)
     return env

@@ -9,12 +9,16 @@
   unwrapped one (its own registration would add a second limit).
 - **``info["is_success"]`` is a bool** (Gymnasium-Robotics gives a float 0.0/1.0), so the R² wrapper and
   SB3's ``rollout/success_rate`` read it as they do Meta-World's.
-- **``compute_reward``** gives the R² form's reward, R where the achieved goal lies within
-  ``distance_threshold`` (5 cm) of the desired goal and 0 elsewhere, instead of Fetch's -1/0: SB3's
-  ``HerReplayBuffer`` calls it to reward relabelled goals, and those rewards must be on the same scale
-  as the real ones (which the R² wrapper gives: R on success, 0 before). R is the ``success_reward``
-  option of :func:`~r2wrap.tasks.make_env`, which goes to both this env and the wrapper.
-- **:meth:`FetchTask.seed`** seeds the next reset without resetting (what ``make_env(seed=)`` needs).
+- **The reward is R² form's, in** :meth:`FetchTask.step` **and** :meth:`FetchTask.compute_reward`
+  **alike**: R where the achieved goal lies within ``distance_threshold`` (5 cm) of the desired goal
+  and 0 elsewhere, instead of Fetch's -1/0 (which is ``reward / R - 1``). SB3's ``HerReplayBuffer``
+  calls ``compute_reward`` to reward relabelled goals, and those rewards must be on the scale of the
+  real ones, whether the env is the registered id alone (``gym.make("r2wrap/Robotics-FetchPush-v4")``)
+  or in the R² wrapper of :func:`~r2wrap.tasks.make_env`. R is the ``success_reward`` option, which
+  ``make_env`` gives to both this env and the wrapper.
+- **:meth:`FetchTask.seed_next_reset`** seeds the next reset without resetting (what
+  ``make_env(seed=)`` needs); there is no old-gym ``seed()`` method (Gymnasium's ``check_env`` warns
+  about one).
 
 Nothing here imports Gymnasium-Robotics or MuJoCo until a :class:`FetchTask` is built.
 """
@@ -75,10 +79,11 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
     Note:
         Observations are Gymnasium-Robotics' own dict (``observation``, ``achieved_goal``,
         ``desired_goal``; float64), actions (dx, dy, dz, gripper) in [-1, 1] (Fetch moves the
-        gripper by at most 5 cm a step). The reward returned by :meth:`step` is Fetch's own (-1 until
-        the goal is reached, 0 there); :func:`r2wrap.tasks.make_env` wraps the env in
-        :class:`~r2wrap.RewardRelabelWrapper`, which replaces it by R on success and 0 before and
-        keeps Fetch's in ``info["env_reward"]``. There is no time limit here: build the task with
+        gripper by at most 5 cm a step). The reward of :meth:`step` is :meth:`compute_reward` of the
+        step's goals: R once the goal is reached, 0 before (Fetch's own -1/0 is ``reward / R - 1``),
+        so HER's relabelled rewards and the real ones are on one scale; the R² wrapper of
+        :func:`r2wrap.tasks.make_env` gives the same R on success (and keeps this env's reward in
+        ``info["env_reward"]``). There is no time limit here: build the task with
         ``gym.make("r2wrap/Robotics-FetchPush-v4")`` or ``make_env`` for the 50-step limit.
 
     Example:
@@ -91,13 +96,17 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
         (100.0, 0.0)
         >>> bool((FetchTask("FetchPush-v4").reset(seed=0)[0]["observation"] == obs["observation"]).all())
         True
+        >>> obs, reward, *_, info = env.step(env.action_space.sample())
+        >>> reward == env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)
+        True
 
     Args:
         task: a Fetch task name, with or without the ``robotics/`` prefix (``"FetchPush-v4"``).
         render_mode: ``None`` or ``"rgb_array"`` (``"human"`` needs a display).
         width: image width for ``rgb_array``.
         height: image height for ``rgb_array``.
-        success_reward: R, the reward :meth:`compute_reward` gives a reached goal (the R² wrapper's R).
+        success_reward: R, the reward :meth:`step` and :meth:`compute_reward` give a reached goal (the
+            R² wrapper's R).
 
     Raises:
         InvalidParameterError: an unknown task or a bad ``success_reward``.
@@ -126,9 +135,17 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
         self.distance_threshold = float(self._env.distance_threshold)
         self._next_seed: int | None = None
 
-    def seed(self, seed: int | None) -> None:
-        """Seed the next :meth:`reset` without resetting: the first ``reset()`` then equals ``reset(seed=seed)``."""
+    def seed_next_reset(self, seed: int | None = None) -> None:
+        """Seed the next :meth:`reset` without resetting: the first ``reset()`` then equals ``reset(seed=seed)``.
+
+        (Gymnasium's API seeds through ``reset(seed=)``; :func:`r2wrap.tasks.make_env` seeds a task
+        without resetting it. Fetch draws from its own generator at reset, so the seed waits there.)
+        """
         self._next_seed = None if seed is None else int(seed)
+
+    def forget_seed(self) -> None:
+        """Drop a seed waiting for the next reset (a resumed run restores the generators instead)."""
+        self._next_seed = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
         """Reset Fetch (a new goal and, but for Reach, a new object position); ``info["is_success"]`` is False."""
@@ -139,9 +156,11 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
         return self._copy(obs), {"is_success": False}
 
     def step(self, action: Any) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Step Fetch; the reward is Fetch's own (-1/0), ``info["is_success"]`` a bool."""
-        obs, reward, _, _, info = self._env.step(np.asarray(action, dtype=np.float32))
-        return self._copy(obs), float(reward), False, False, {"is_success": bool(info["is_success"])}
+        """Step Fetch; the reward is :meth:`compute_reward`'s (R on a reached goal, else 0), ``is_success`` a bool."""
+        raw, _, _, _, fetch_info = self._env.step(np.asarray(action, dtype=np.float32))
+        obs, info = self._copy(raw), {"is_success": bool(fetch_info["is_success"])}
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        return obs, reward, False, False, info
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> NDArray[np.float64] | float:
         """R where ``achieved_goal`` is within ``distance_threshold`` of ``desired_goal``, else 0 (batched or not)."""

@@ -6,11 +6,19 @@ building them (``saveState``/``restoreState``: positions, speeds, contact caches
 task objects from their shapes (see :class:`~r2wrap.tasks.pybullet.scenes.Scene` for why) and
 places them, so an episode depends on its seed alone, never on the episodes before it (a test
 checks this).
+
+A copy (``copy.deepcopy``, ``pickle``, the ``cloudpickle`` that ``SubprocVecEnv`` sends an env to its
+process with) is a new env with a client of its own, in the same state: the client is only a handle
+on a physics server of this process, so copied as is the copy would step the original's simulation
+(and name no server in another process). The copy is rebuilt from the constructor's arguments, and
+the current episode is replayed from the generator state its placement was drawn from and the
+actions applied since, which gives the same simulation to the bit (the history-independence above).
+Changes made to the simulation through ``env.client`` directly are not part of that state.
 """
 
 from __future__ import annotations
 
-from typing import Any, SupportsFloat
+from typing import Any, SupportsFloat, TypedDict
 
 import gymnasium as gym
 import numpy as np
@@ -24,6 +32,14 @@ from r2wrap.tasks.pybullet.scenes import SCENES
 __all__ = ["SOLVER_ITERATIONS", "SUBSTEPS", "TIME_STEP", "PyBulletTask"]
 
 Obs = NDArray[np.float32]
+
+
+class _Episode(TypedDict):
+    """What rebuilds the current episode in a copy: the placement's generator state and the actions since."""
+
+    placement: dict[str, Any]
+    actions: list[NDArray[np.float64]]
+
 
 #: Physics time step (PyBullet's default, 240 Hz).
 TIME_STEP = 1.0 / 240.0
@@ -97,9 +113,14 @@ class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
         dim = OBS_DIM + self.scene.obs_dim
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self._episode: _Episode | None = None
 
-    def seed(self, seed: int | None = None) -> None:
-        """Seed the placements without resetting: the next ``reset()`` acts as ``reset(seed=seed)``."""
+    def seed_next_reset(self, seed: int | None = None) -> None:
+        """Seed the placements without resetting: the next ``reset()`` acts as ``reset(seed=seed)``.
+
+        (Gymnasium's API seeds through ``reset(seed=)``; :func:`r2wrap.tasks.make_env` seeds a task
+        without resetting it, so that its first ``reset()`` is the seeded one.)
+        """
         self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
 
     def _obs(self) -> Obs:
@@ -111,6 +132,12 @@ class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
         """Restore the built scene, put the arm home and place the objects (drawn from ``np_random``)."""
         super().reset(seed=seed)
+        # what a copy replays this episode from (see the module's docstring)
+        self._episode = _Episode(placement=dict(self.np_random.bit_generator.state), actions=[])
+        self._start_episode(self.np_random)
+        return self._obs(), {"is_success": self._success()}
+
+    def _start_episode(self, rng: np.random.Generator) -> None:
         c = self.client
         for body in self.scene.bodies:  # see Scene: rebuilt, not restored
             c.removeBody(body)
@@ -118,17 +145,51 @@ class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
         c.restoreState(self._saved)
         self.scene.build(c)
         self.robot.home()
-        self.scene.place(self.client, self.np_random)
-        return self._obs(), {"is_success": self._success()}
+        self.scene.place(c, rng)
+
+    def _act(self, act: NDArray[np.float64]) -> None:
+        self.robot.act(act)
+        for _ in range(SUBSTEPS):
+            self.client.stepSimulation()
 
     def step(self, action: NDArray[np.float32]) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         """Act for :data:`SUBSTEPS` physics steps; it never terminates or truncates itself."""
         act = np.clip(np.asarray(action, dtype=np.float64).reshape(4), -1.0, 1.0)
-        self.robot.act(act)
-        for _ in range(SUBSTEPS):
-            self.client.stepSimulation()
+        self._act(act)
+        if self._episode is not None:
+            self._episode["actions"].append(act)
         success = self._success()
         return self._obs(), float(success), False, False, {"is_success": success}
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What a copy is rebuilt from (see the module's docstring): never the client itself."""
+        episode = self._episode
+        return {
+            "init": {"task": self.task, "render_mode": self.render_mode, "width": self.width, "height": self.height},
+            "episode": None
+            if episode is None
+            else _Episode(placement=episode["placement"], actions=[*episode["actions"]]),
+            "np_random": None if self._np_random is None else self._np_random.bit_generator.state,
+            "np_random_seed": self._np_random_seed,
+            "spec": self.spec,
+            "closed": self.client is None,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Build a new env (a client of its own) and replay the current episode into it."""
+        self.__init__(**state["init"])  # type: ignore[misc]
+        episode = state["episode"]
+        if episode is not None:
+            self._start_episode(_generator(episode["placement"]))
+            for act in episode["actions"]:
+                self._act(np.array(act, dtype=np.float64))
+            self._episode = _Episode(placement=dict(episode["placement"]), actions=[*episode["actions"]])
+        if state["np_random"] is not None:
+            self._np_random = _generator(state["np_random"])
+        self._np_random_seed = state["np_random_seed"]
+        self.spec = state["spec"]
+        if state["closed"]:
+            self.close()
 
     def render(self) -> NDArray[np.uint8] | None:
         """An RGB image (height, width, 3) of the scene from the scene's camera; None without ``render_mode``."""
@@ -146,3 +207,10 @@ class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
         if getattr(self, "client", None) is not None:
             self.client.disconnect()
             self.client = None
+
+
+def _generator(state: dict[str, Any]) -> np.random.Generator:
+    """A numpy generator in ``state`` (a ``bit_generator.state``), a copy of the one it was read from."""
+    gen = np.random.Generator(getattr(np.random, state["bit_generator"])())
+    gen.bit_generator.state = state
+    return gen
