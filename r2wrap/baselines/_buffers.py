@@ -14,9 +14,8 @@ from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from r2wrap.baselines._sac import as_batch
-from r2wrap.errors import InvalidParameterError
 from r2wrap.sb3 import R2NStepReplayBuffer, R2ReplayBuffer
-from r2wrap.sb3._gamma import learner_gamma
+from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.transitions import Transitions
 
@@ -72,15 +71,16 @@ class TwoHorizonMixin:
         The n-step view is SB3's ``NStepReplayBuffer._get_samples`` (the parent class's, so R²
         bonuses enter its sums); the 1-step view is the same call with ``n_steps`` set to 1 for
         the call, which is SB3's 1-step sample (reward r, next observation s', discount γ). The env
-        columns agree because numpy's generator is restored between the two calls.
+        columns agree because numpy's generator is restored between the two calls. ``gamma``, the
+        n-step discount, is required (:class:`r2wrap.sb3.MissingGammaError`): SB3 passes none to a
+        ``replay_buffer_class``; :class:`r2wrap.baselines.SACfD` puts the model's in.
     """
 
     n_steps: int
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        gamma = learner_gamma(kwargs.get("gamma"), type(self).__name__)  # SB3 passes none: the model's
-        if gamma is not None:
-            kwargs["gamma"] = gamma
+        options = {"n_steps": kwargs["n_steps"]} if "n_steps" in kwargs else {}
+        kwargs["gamma"] = require_gamma(kwargs.get("gamma"), type(self).__name__, "its n-step discount", options)
         super().__init__(*args, **kwargs)
 
     def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> Any:  # a Batch
@@ -110,8 +110,9 @@ class ReturnsMixin(EpisodeBoundaryMixin):
         an episode abandoned by a reset (:class:`r2wrap.episodes.EpisodeEnd`) gets, like a
         truncated one, the return of the steps it has, never one summed across the reset;
         rows written behind the buffer's back make the running episodes restart after them, so an
-        online return never sums across them. ``gamma`` is the learner's: a buffer that SB3 builds
-        takes the model's; one built by hand must be given it.
+        online return never sums across them. ``gamma`` is the learner's and is required (SB3 passes
+        none to a ``replay_buffer_class``; :class:`r2wrap.baselines.SACSAIL` puts the model's in).
+        ``reset()`` empties the returns with the rows.
     """
 
     buffer_size: int
@@ -121,11 +122,7 @@ class ReturnsMixin(EpisodeBoundaryMixin):
     dones: np.ndarray
 
     def __init__(self, *args: Any, gamma: float | None = None, **kwargs: Any) -> None:
-        gamma = learner_gamma(gamma, type(self).__name__)
-        if gamma is None:
-            raise InvalidParameterError(
-                f"{type(self).__name__} needs `gamma`, the learner's discount, for its returns. Received None"
-            )
+        gamma = require_gamma(gamma, type(self).__name__, "its returns-to-go")
         if isinstance(self, NStepReplayBuffer) or isinstance(self, R2ReplayBuffer):
             kwargs["gamma"] = gamma
         super().__init__(*args, **kwargs)
@@ -175,6 +172,15 @@ class ReturnsMixin(EpisodeBoundaryMixin):
         for e in envs.tolist():  # as a truncated episode: the return of the steps it has
             self._close_returns(int(e), self._writes)
         super()._episodes_abandoned(envs)
+
+    def reset(self) -> None:
+        """Empty the buffer and its returns; write counts start again with the next ``add``."""
+        super().reset()  # type: ignore[misc]
+        self.returns_base[:] = np.nan
+        self.returns_bonus[:] = 0.0
+        self._writes = 0
+        self._ret_start[:] = 0
+        self._next_row = 0
 
     def _demonstrations_written(self, demos: Transitions) -> None:
         """Fill the returns of the demo rows ``add_demonstrations`` just wrote (its column layout).

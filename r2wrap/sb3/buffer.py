@@ -11,7 +11,7 @@ from r2wrap.bound import validate_horizon
 from r2wrap.episodes import EpisodeEnd, make_schedule
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
-from r2wrap.sb3._gamma import learner_gamma
+from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3._success import step_end
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.schedule import BonusSchedule
@@ -37,11 +37,18 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         How each episode ended is :class:`r2wrap.episodes.EpisodeEnd`: only ``SUCCESS`` (a done
         step that is not SB3's ``TimeLimit.truncated``, with success in its info) gets the bonus;
         a success on a time-limit step is a truncation, never a success. An episode abandoned by
-        a reset (a second ``learn()``, a resume) is found when the next stored observation does
-        not continue it (:mod:`r2wrap.sb3.boundaries`): its last row becomes a cut
-        (``dones=1, timeouts=1``), it gets no bonus and ζ does not record it. Call
-        :meth:`abandon_episodes` yourself after resetting envs whose reset observation could
-        equal where the episode stopped.
+        a reset gets no bonus and ζ does not record it; its last row becomes a cut
+        (``dones=1, timeouts=1``). Abandonments are declared where the reset is known, never guessed
+        from the observations (:mod:`r2wrap.sb3.boundaries`): :class:`r2wrap.sb3.EpisodeCutCallback`
+        at each ``learn()`` that resets the envs, r2wrap's trainer at a resume, or
+        :meth:`abandon_episodes` in a loop of your own. ``reset()`` empties the online rows and
+        every record of them (the schedule, ζ, stays).
+
+        ``gamma`` is the learner's discount and SB3 does not pass it to a ``replay_buffer_class``:
+        give it in ``replay_buffer_kwargs``. It is needed for the default bonus (no ``bonus`` nor
+        ``schedule``) and by the n-step form (its discount); without it those are refused
+        (:class:`r2wrap.sb3.MissingGammaError`). At training start the callbacks and r2wrap's
+        learners check it against ``model.gamma`` (:func:`r2wrap.sb3.check_buffer_gamma`).
     """
 
     buffer_size: int
@@ -62,11 +69,16 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         schedule_kwargs: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
-        gamma = learner_gamma(gamma, type(self).__name__)  # SB3 passes none: the model's
-        if isinstance(self, NStepReplayBuffer) and gamma is not None:
+        nstep = isinstance(self, NStepReplayBuffer)
+        if gamma is not None or nstep or (bonus is None and schedule is None):
+            why = "its n-step discount" if nstep else "the default bonus of eq. (1) (or pass `bonus=`)"
+            options = {"horizon": horizon, **({"n_steps": kwargs["n_steps"]} if "n_steps" in kwargs else {})}
+            gamma = require_gamma(gamma, type(self).__name__, why, options)
+        if nstep:
             kwargs["gamma"] = gamma  # the n-step discount and the bound's gamma are the learner's one gamma
         super().__init__(*args, **kwargs)
         self.bound_gamma = gamma
+        self.allow_above_bound = bool((schedule_kwargs or {}).get("allow_above_bound", False))
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
         self.success_reward = float(success_reward)
@@ -152,6 +164,21 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         self.episode_start[envs] = self.rows_written
         super()._episodes_abandoned(envs)
 
+    def reset(self) -> None:
+        """Empty the buffer (SB3's ``reset``: ``pos = 0``) and every R² record of its rows.
+
+        Write counts, episode starts, distances to success, demo flags and bonus marks start again
+        with the next ``add``, so a bonus lands on the rows that episode wrote; the schedule (ζ) is
+        the learner's and stays.
+        """
+        super().reset()
+        self.raw_rewards[:] = 0.0
+        self.steps_to_end[:] = -1
+        self.is_demo[:] = False
+        self.bonus_mask[:] = False
+        self.rows_written = 0
+        self.episode_start[:] = 0
+
     # -- demonstrations ------------------------------------------------------------------------
     def _after_demo_rows(self, rows: np.ndarray, raw: np.ndarray, steps: np.ndarray, is_demo: np.ndarray) -> None:
         """Record metadata for rows that ``add_demonstrations`` wrote (arrays of shape (m, n_envs))."""
@@ -171,11 +198,15 @@ class R2ReplayBuffer(R2BufferMixin, ReplayBuffer):
 
     Note:
         Use it as ``SAC(..., gamma=0.95, replay_buffer_class=R2ReplayBuffer,
-        replay_buffer_kwargs=dict(horizon=5))``. The bonus defaults to the largest eq. (1) allows for
-        ``success_reward`` and the learner's γ: a buffer that SB3 builds takes the model's ``gamma``
-        (a different ``gamma`` in ``replay_buffer_kwargs`` is refused); one built by hand needs
-        ``gamma=``, else the undiscounted bound R/L is used with an
-        :class:`~r2wrap.errors.UndiscountedBoundWarning`.
+        replay_buffer_kwargs=dict(horizon=5, gamma=0.95))`` and ``model.learn(n,
+        callback=EpisodeCutCallback())``. The bonus
+        defaults to the largest eq. (1) allows for ``success_reward`` and ``gamma``, the learner's γ,
+        which SB3 does not pass to a ``replay_buffer_class``: give it (without it and without
+        ``bonus`` the buffer is refused, :class:`r2wrap.sb3.MissingGammaError`).
+        :class:`r2wrap.sb3.EpisodeCutCallback` checks it against the model's at every ``learn()`` and
+        cuts the episodes a ``learn()`` that resets the envs abandons; without it, call
+        ``model.replay_buffer.abandon_episodes()`` before a second ``learn()`` that resets
+        (``reset_num_timesteps=True``, SB3's default, or after ``load``/``set_env``).
         Success is read from each finished episode's info (``is_success``, as
         :class:`r2wrap.RewardRelabelWrapper` writes, or ``success``). The buffer owns the schedule
         (ζ over every sub-env's episodes): do not combine it with :class:`r2wrap.sb3.R2Callback`,
@@ -199,9 +230,9 @@ class R2NStepReplayBuffer(R2BufferMixin, NStepReplayBuffer):
     """SB3's ``NStepReplayBuffer`` with the R² bonus: the bonus enters the n-step sum as a reward.
 
     Note:
-        ``replay_buffer_kwargs=dict(n_steps=5, horizon=5)``: one ``gamma``, the model's, serves both
-        the n-step discount and the bound of eq. (1) (SB3's ``NStepReplayBuffer`` would otherwise
-        discount with its own default 0.99).
+        ``replay_buffer_kwargs=dict(n_steps=5, horizon=5, gamma=0.95)``: one ``gamma``, the model's,
+        serves both the n-step discount and the bound of eq. (1); it is required (SB3's
+        ``NStepReplayBuffer`` would otherwise discount with its own default 0.99).
     """
 
 

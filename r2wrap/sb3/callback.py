@@ -1,4 +1,8 @@
-"""``R2Callback``: relabel each successful episode in ``model.replay_buffer`` once it has ended."""
+"""``R2Callback``: relabel each successful episode in ``model.replay_buffer`` once it has ended.
+
+``EpisodeCutCallback``: the training-start part alone (γ checked, abandoned episodes cut), for the
+r2wrap buffers that relabel themselves.
+"""
 
 from __future__ import annotations
 
@@ -15,12 +19,13 @@ from r2wrap.bound import check_bonus, max_bonus, validate_bonus, validate_horizo
 from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError, ScheduleConflictError
 from r2wrap.relabel import Mode, validate_mode
+from r2wrap.sb3._gamma import check_buffer_gamma
 from r2wrap.sb3._success import step_end
-from r2wrap.sb3.boundaries import abandon_episodes, broken_episodes, running_episodes
+from r2wrap.sb3.boundaries import abandon_episodes, learn_resets_envs, remember_training_end
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.schedule import BonusSchedule
 
-__all__ = ["R2Callback"]
+__all__ = ["EpisodeCutCallback", "R2Callback"]
 
 #: The attribute of the model that carries the schedule, so ``model.save`` keeps it.
 MODEL_ATTR = "r2_schedule"
@@ -32,7 +37,72 @@ def _settings(schedule: BonusSchedule) -> dict[str, Any]:
     return {k: getattr(schedule, k) for k in SETTINGS}
 
 
-class R2Callback(BaseCallback):
+class _LearnStart(BaseCallback):
+    """What every r2wrap callback does when a ``learn()`` starts and ends: γ checked, abandonments cut."""
+
+    def _cut_abandoned(self) -> bool:
+        """Check the buffer's γ; if this ``learn()`` reset the envs, cut the episodes it abandoned.
+
+        Returns whether the envs were reset (:func:`r2wrap.sb3.boundaries.learn_resets_envs`).
+        """
+        model = self.model
+        check_buffer_gamma(model)
+        reset = learn_resets_envs(model, bool(self.locals.get("reset_num_timesteps", True)))
+        buf = getattr(model, "replay_buffer", None)
+        # HER keeps its own episode records (and truncates its last one itself)
+        if reset and isinstance(buf, ReplayBuffer) and not isinstance(buf, HerReplayBuffer):
+            abandon_episodes(buf)
+        return reset
+
+    def _on_training_end(self) -> None:
+        remember_training_end(self.model)
+
+
+class EpisodeCutCallback(_LearnStart):
+    """Cuts the episodes each ``learn()`` abandons and checks the buffer's γ: for ``replay_buffer_class=``.
+
+    Note:
+        An r2wrap buffer (:class:`r2wrap.sb3.R2ReplayBuffer` and its n-step, dict and demo-mix forms,
+        the learners' return buffers) cannot see a ``learn()`` start; this callback can. At each
+        training start it refuses a buffer whose γ is not the model's
+        (:func:`r2wrap.sb3.check_buffer_gamma`) and, when SB3 has just reset the envs
+        (``reset_num_timesteps=True``, SB3's default, or ``model._last_obs`` made anew after
+        ``load``/``set_env``: :func:`r2wrap.sb3.boundaries.learn_resets_envs`), ends the running
+        episodes as abandoned (:func:`r2wrap.sb3.abandon_episodes`): their last row becomes a cut,
+        they get no bonus and ζ does not count them. A ``learn(reset_num_timesteps=False)`` that
+        continues the episodes keeps them. Pass it to every ``learn()`` of the model (a fresh one
+        each time is fine); without it, call ``model.replay_buffer.abandon_episodes()`` before a
+        ``learn()`` that resets. It works on any SB3 off-policy buffer (not ``HerReplayBuffer``,
+        which keeps its own episodes). Do not combine it with :class:`R2Callback`, which does the same.
+
+    Example:
+        >>> import r2wrap
+        >>> from stable_baselines3 import SAC
+        >>> from r2wrap.sb3 import R2ReplayBuffer
+        >>> from r2wrap.testing.envs import TaggedEnv
+        >>> env = r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=4, max_episode_steps=6), gamma=0.95)
+        >>> rb = dict(horizon=2, gamma=0.95, bonus=10.0, schedule_kwargs=dict(adaptive=False))
+        >>> model = SAC("MlpPolicy", env, gamma=0.95, learning_starts=100, seed=0,
+        ...             replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=rb)
+        >>> _ = model.learn(2, callback=EpisodeCutCallback())
+        >>> _ = model.learn(4, callback=EpisodeCutCallback())  # resets: episode 0 is abandoned after 2 steps
+        >>> buf = model.replay_buffer
+        >>> buf.observations[:6, 0, 1], buf.timeouts[:6, 0], buf.rewards[:6, 0]
+        (array([0., 0., 1., 1., 1., 1.], dtype=float32), array([0., 1., 0., 0., 0., 0.], dtype=float32),
+         array([  0.,   0.,   0.,  10.,  10., 100.], dtype=float32))
+
+    Raises:
+        GammaMismatchError: at ``learn()``, a buffer γ other than the model's.
+    """
+
+    def _on_training_start(self) -> None:
+        self._cut_abandoned()
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class R2Callback(_LearnStart):
     """The R² episode-buffer callback for any SB3 off-policy algorithm (SAC, TD3, DDPG, DQN).
 
     Note:
@@ -44,10 +114,14 @@ class R2Callback(BaseCallback):
         on a time-limit step is a truncation, never a success). Steps that the ring buffer has already
         overwritten are skipped, never mislabelled; if something else writes the buffer during an
         episode (``pos`` jumps), that episode's earlier steps are skipped too. A ``learn()`` that
-        resets the envs (``reset_num_timesteps=True``, or a stored observation that does not
-        continue the buffer's last row) abandons the running episodes: they get no bonus, ζ does
-        not count them, and their last row becomes a cut (``dones=1, timeouts=1``) so that n-step
-        sums stop there (:func:`r2wrap.sb3.boundaries.abandon_episodes`).
+        resets the envs (``reset_num_timesteps=True``, SB3's default, or a ``model._last_obs`` made
+        anew after ``load``/``set_env``: :func:`r2wrap.sb3.boundaries.learn_resets_envs`, decided at
+        training start) abandons the running episodes: they get no bonus, ζ does not count them,
+        and their last row becomes a cut (``dones=1, timeouts=1``; ``dones=1`` alone in a buffer
+        with ``handle_timeout_termination=False``, which reads every time limit as terminal) so that
+        n-step sums stop there (:func:`r2wrap.sb3.boundaries.abandon_episodes`). At training start it
+        also refuses a buffer whose γ (an n-step discount) is not the model's
+        (:func:`r2wrap.sb3.check_buffer_gamma`).
 
         All episodes that end in the same env step get the same bonus, ``schedule.value`` before any
         of them is recorded; then each outcome is recorded, so ζ counts the episodes of all sub-envs.
@@ -151,10 +225,13 @@ class R2Callback(BaseCallback):
         if len(getattr(self, "_rows", ())) != n:
             self._rows: list[deque[int]] = [deque(maxlen=self.horizon + 1) for _ in range(n)]
             self._expected_pos: int | None = None
+
+    def _on_training_start(self) -> None:
         # learn(..., reset_num_timesteps=False) continues the running episodes: keep their rows.
         # A learn() that reset the envs abandoned them: cut them in the buffer, forget their rows.
-        for e in self._abandoned(model).tolist():
-            self._rows[e].clear()
+        if self._cut_abandoned():
+            for rows in self._rows:
+                rows.clear()
 
     def _take_schedule(self, model: OffPolicyAlgorithm) -> None:
         """Continue the model's schedule in ours, or set our default bonus; put ours on the model."""
@@ -186,18 +263,6 @@ class R2Callback(BaseCallback):
                 f"and this R2Callback's {how} differ: {listed}. Pass no schedule settings (or the same) to "
                 f"continue it, or `del model.{MODEL_ATTR}` to start a new schedule"
             )
-
-    def _abandoned(self, model: OffPolicyAlgorithm) -> np.ndarray:
-        """The running episodes this learn() abandoned, cut in the buffer (EpisodeEnd.ABANDONED)."""
-        if isinstance(self.buffer, HerReplayBuffer):  # HER keeps its own episode records
-            return np.zeros(0, dtype=np.int64)
-        if model.num_timesteps == 0:  # SB3 reset the envs (reset_num_timesteps=True)
-            envs = running_episodes(self.buffer)
-        else:  # the envs were reset if the observation to store does not continue the last row
-            normalized = model._vec_normalize_env is not None
-            obs = model._last_original_obs if normalized else model._last_obs
-            envs = broken_episodes(self.buffer, obs) if obs is not None else running_episodes(self.buffer)
-        return abandon_episodes(self.buffer, envs)
 
     def _env_success_reward(self) -> float:
         try:

@@ -16,7 +16,7 @@ import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
-from r2wrap.sb3._gamma import building_model
+from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.sb3.buffer import R2BufferMixin, R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.transitions import Transitions
@@ -124,7 +124,8 @@ class DemoMixMixin:
         bonus rows if the value moved, as the online buffer does when an episode ends. In n-step
         buffers each demo column holds consecutive transitions (``add_demonstrations``' layout), so
         n-step sums stay inside demo episodes. ``size()`` counts online rows, as SB3 reads it;
-        ``demo_size()`` counts demo rows. ``reset()`` clears the online rows and keeps the demos.
+        ``demo_size()`` counts demo rows. ``reset()`` clears the online rows, with every record the
+        buffer keeps of them (:meth:`r2wrap.sb3.R2BufferMixin.reset`), and keeps the demos.
     """
 
     demo_store_class: ClassVar[type[ReplayBuffer]]
@@ -309,14 +310,16 @@ class DemoMixNStepReplayBuffer(DemoMixMixin, EpisodeBoundaryMixin, NStepReplayBu
     """SB3's ``NStepReplayBuffer`` with the demo mix: n-step sums in each part, never across the two.
 
     Note:
-        Without ``gamma`` in ``replay_buffer_kwargs`` the n-step discount is the model's that builds
-        the buffer (SB3 passes its gamma only to its own ``NStepReplayBuffer``; 0.99 when built by hand).
+        ``gamma``, the n-step discount, is required: SB3 passes its gamma only to its own
+        ``NStepReplayBuffer``, so write ``replay_buffer_kwargs=dict(n_steps=5, gamma=model_gamma, ...)``.
+
+    Raises:
+        MissingGammaError: no ``gamma``.
     """
 
     def __init__(self, *args: Any, gamma: float | None = None, **kwargs: Any) -> None:
-        if gamma is None:
-            model = building_model()
-            gamma = 0.99 if model is None else float(model.gamma)  # type: ignore[attr-defined]
+        options = {k: kwargs[k] for k in ("demo_fraction", "n_steps") if k in kwargs}
+        gamma = require_gamma(gamma, type(self).__name__, "its n-step discount", options)
         super().__init__(*args, gamma=gamma, **kwargs)
 
 

@@ -29,6 +29,8 @@ require("stable_baselines3")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
+from r2wrap.sb3._gamma import check_buffer_gamma  # noqa: E402
+
 __all__ = ["TrainResult", "resume_config", "train"]
 
 #: Free space asked for beyond two checkpoints (the new one is written before the old goes).
@@ -348,6 +350,10 @@ def _run(
     checkpoints = _Checkpoints(save, cfg.checkpoint_every)
     all_callbacks += [progress, evaluator, checkpoints]
     remaining = cfg.steps - int(model.num_timesteps)
+    # The buffers were given γ by the builder; refuse one that is not the model's before any step.
+    # Episodes are cut explicitly here: a fresh run starts with none running, and a resume that
+    # cannot put the env back abandoned them in load_state; learn() then continues the rest.
+    check_buffer_gamma(model)
     if remaining > 0:
         model.learn(
             remaining,
