@@ -239,7 +239,7 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         # (that schedule was checked, or not, where it was built)
         if not isinstance(allow_above_bound, bool | np.bool_):
             raise InvalidParameterError(f"`allow_above_bound` should be True or False. Received {allow_above_bound!r}")
-        above = {"allow_above_bound": True} if allow_above_bound else {}
+        above: dict[str, Any] = {"allow_above_bound": True} if allow_above_bound else {}
         self.schedule = make_schedule(shared, bonus, self.horizon, self.success_reward, gamma, **above)
         self._rewards: list[float] = []
 
