@@ -83,7 +83,9 @@ class RunSpec:
 
     Note:
         ``name`` is the run folder's path relative to the grid's folder,
-        ``<task>/<method>[-<setting><value>...]-seed<seed>``, naming only the swept settings.
+        ``<task>/<method>[-<setting><value>...]-seed<seed>``, naming only the swept settings (a
+        learner setting by its bare name, ``learning_rate``, an env option as ``env.<key>``, however
+        the sweep spells them).
         ``config`` holds every option except ``run_dir`` (the driver adds it), so a grid moved to
         another folder names the same runs.
     """
