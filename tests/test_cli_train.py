@@ -157,7 +157,10 @@ def test_recipe_settings_are_recorded_and_the_demos_survive_a_resume(
         (["metaworld/reach-v3", "--method", "ddpg"], "unknown method 'ddpg'; valid: sac, demo, fd, bc, sail, r2"),
         (["metaworld/reach-v3", "--demos", "r2wrap/nope/expert-v0"], "unknown dataset 'r2wrap/nope/expert-v0'; valid:"),
         (["metaworld/reach-v3", "--eval-episodes", "0"], "`eval_episodes` should be an integer >= 1. Received 0"),
-        (["metaworld/reach-v3", "--set", "lerning_rate=1"], "does not know: ['lerning_rate']. Valid keys:"),
+        (
+            ["metaworld/reach-v3", "--set", "lerning_rate=1"],
+            "`--set lerning_rate`: unknown key for method 'r2'; did you mean 'learning_rate'?",
+        ),
         (["metaworld/reach-v3", "--set", "stpes"], "`--set` should be KEY=VALUE"),
         (
             ["metaworld/reach-v3", "--set", "demo_fraction=2"],

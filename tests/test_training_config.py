@@ -50,7 +50,9 @@ def test_bad_values_name_the_option_and_what_is_valid(field: str, value: object,
 
 
 def test_unknown_keys_and_missing_task() -> None:
-    with pytest.raises(InvalidParameterError, match=r"unknown option\(s\) \['stpes'\]; valid: task, method"):
+    with pytest.raises(
+        InvalidParameterError, match=r"unknown option\(s\) \['stpes'\] \(did you mean 'steps'\?\); valid: task, method"
+    ):
         TrainConfig.from_dict({"task": "t", "stpes": 3})
     with pytest.raises(InvalidParameterError, match="names no `task`"):
         TrainConfig.from_dict({"steps": 3})
@@ -106,7 +108,8 @@ def test_merge_order_defaults_yaml_flags_set(tmp_path: Path) -> None:
     yaml_path = _write(
         tmp_path,
         "c.yaml",
-        "task: metaworld/reach-v3\nmethod: demo\nsteps: 100\nseed: 2\nhyper: {batch_size: 32, gamma: 0.9}\n",
+        "task: metaworld/reach-v3\nmethod: demo\ndemos: r2wrap/metaworld-reach-v3/expert-v0\nsteps: 100\nseed: 2\n"
+        "hyper: {batch_size: 32, gamma: 0.9}\n",
     )
     cfg = build_config(
         _args(
@@ -129,7 +132,8 @@ def test_merge_order_defaults_yaml_flags_set(tmp_path: Path) -> None:
     )
     assert (cfg.task, cfg.method, cfg.steps, cfg.seed, cfg.eval_every) == ("metaworld/reach-v3", "demo", 200, 2, 50)
     assert cfg.hyper == {"batch_size": 32, "gamma": 0.99, "tau": 0.01}
-    assert cfg.env_options == {"num_goals": 3} and cfg.progress is False
+    # the default recipe's env option under the ones given
+    assert cfg.env_options == {"relative_features": True, "num_goals": 3} and cfg.progress is False
     # a positional task overrides the file's
     assert build_config(_args(["metaworld/button-press-v3", "--config", str(yaml_path)])).task == (
         "metaworld/button-press-v3"

@@ -7,7 +7,9 @@ their settings without them.
 from __future__ import annotations
 
 import copy
+import difflib
 import warnings
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -15,9 +17,32 @@ import numpy as np
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.transitions import Transitions
 
-__all__ = ["DICT_METHODS", "METHODS", "build", "defaults", "method_keys"]
+__all__ = [
+    "DEFAULT_RECIPE",
+    "DICT_METHODS",
+    "METHODS",
+    "RECIPES",
+    "build",
+    "check_hyper",
+    "closest",
+    "defaults",
+    "did_you_mean",
+    "method_keys",
+    "recipe_env_options",
+    "resolve_method",
+    "setting_names",
+]
 
 METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly", "rlpd", "ibrl")
+
+#: The recipes :func:`defaults` knows. ``best``: the best measured here (benchmarks/RESULTS.md, the
+#: Table 1 grid's ``-rel`` and ``-rel-ln`` rows): goal-relative features on Meta-World for every method
+#: (:func:`recipe_env_options`) and a LayerNorm critic for ``r2`` (``r2-rel`` .53 -> ``r2-rel-ln`` 1.00
+#: on button-press, .58 -> .71 on sweep-into; ``rlpd`` has one in both recipes). ``paper``: the
+#: authors' settings as the grid's rows without a suffix ran them (raw observations, no LayerNorm),
+#: learning rate 1e-3 in both (the authors' 5e-3 scored 0 on reach, the ``r2-lr5e-3`` row).
+RECIPES: tuple[str, ...] = ("best", "paper")
+DEFAULT_RECIPE = "best"
 
 # The authors' settings (METHOD-NOTES.md, "Training set-up the authors used"), except the learning
 # rate: the authors' 5e-3 was not tried here, 1e-3 helped SAC-R² a little over 3e-4 on this machine.
@@ -60,6 +85,12 @@ _RECIPE_BY_METHOD: dict[str, dict[str, Any]] = {
     "bconly": {"demo_fraction": None},
     "rlpd": {"demo_fraction": 0.5, "critic_layer_norm": True, "n_critics": 10, "gradient_steps": 2},
 }
+# What the `best` recipe changes in a method's `paper` settings (RECIPES says what was measured).
+# stir2 keeps no LayerNorm: it helped on the raw observation (reach .57 -> .85) but `stir2-rel` is 1.00
+# on reach, press and close without it, and the two together were not measured.
+_BEST_BY_METHOD: dict[str, dict[str, Any]] = {"r2": {"critic_layer_norm": True}}
+# The env options of the `best` recipe, by task suite (the prefix of the task name).
+_BEST_ENV_BY_SUITE: dict[str, dict[str, Any]] = {"metaworld": {"relative_features": True}}
 # Methods that keep a demo buffer of their own and accept demo_fraction=None.
 OWN_DEMO_BATCH: frozenset[str] = frozenset({"bc", "stir2", "bconly"})
 _R2: dict[str, Any] = {
@@ -122,10 +153,79 @@ _SAC_EXTRA = frozenset(
 _WEIGHTS = ("lambda_n", "lambda_bc", "sail_alpha", "sail_clip", "select_margin", "cql_weight")
 
 
+def closest(name: object, valid: Iterable[str]) -> str | None:
+    """The valid name closest to ``name`` (case-insensitive, :mod:`difflib`), or None.
+
+    Example:
+        >>> closest("stri2", METHODS), closest("learning_rat", ["learning_rate", "batch_size"]), closest("zzz", METHODS)
+        ('stir2', 'learning_rate', None)
+    """
+    if not isinstance(name, str):
+        return None
+    by_lower = {v.lower(): v for v in valid}
+    match = difflib.get_close_matches(name.lower(), list(by_lower), n=1, cutoff=0.6)
+    return by_lower[match[0]] if match else None
+
+
+def did_you_mean(name: object, valid: Iterable[str]) -> str:
+    """``"did you mean 'x'? "`` naming :func:`closest`, or ``""`` (for the start of an error's list of valid names).
+
+    Example:
+        >>> did_you_mean("SAC-demo", METHODS) + "valid: ..."
+        "did you mean 'demo'? valid: ..."
+    """
+    match = closest(name, valid)
+    return f"did you mean {match!r}? " if match else ""
+
+
+def resolve_method(method: object) -> str:
+    """The method's name in :data:`METHODS`, matched case-insensitively (``"SAC"`` is ``"sac"``).
+
+    Example:
+        >>> resolve_method("SAC"), resolve_method("r2")
+        ('sac', 'r2')
+        >>> resolve_method("stri2")
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: unknown method 'stri2'; did you mean 'stir2'? valid: sac, demo, ...
+
+    Raises:
+        InvalidParameterError: no method of that name (the closest one and every valid one named).
+    """
+    if isinstance(method, str) and method.lower() in METHODS:
+        return method.lower()
+    raise InvalidParameterError(
+        f"unknown method {method!r}; {did_you_mean(method, METHODS)}valid: {', '.join(METHODS)}"
+    )
+
+
+def _hint(name: object, valid: Iterable[str]) -> str:
+    match = closest(name, valid)
+    return f"; did you mean {match!r}?" if match else ""
+
+
 def _check_method(method: object) -> str:
     if method not in METHODS:
-        raise InvalidParameterError(f"`method` should be one of {METHODS}. Received {method!r}")
+        raise InvalidParameterError(f"`method` should be one of {METHODS}. Received {method!r}{_hint(method, METHODS)}")
     return str(method)
+
+
+def _check_recipe(recipe: object) -> str:
+    if recipe not in RECIPES:
+        raise InvalidParameterError(
+            f"`recipe` should be one of {', '.join(RECIPES)}. Received {recipe!r}{_hint(recipe, RECIPES)}"
+        )
+    return str(recipe)
+
+
+def setting_names(method: str) -> tuple[str, ...]:
+    """Every ``hyper`` key ``method`` takes: its :func:`defaults` and the other SB3 SAC keyword arguments.
+
+    Example:
+        >>> "learning_rate" in setting_names("r2"), "lambda_bc" in setting_names("sac")
+        (True, False)
+    """
+    return tuple(sorted(set(defaults(method)) | _SAC_EXTRA))
 
 
 def method_keys(method: str) -> tuple[str, ...]:
@@ -138,10 +238,13 @@ def method_keys(method: str) -> tuple[str, ...]:
     return tuple(_METHOD_KEYS[_check_method(method)])
 
 
-def defaults(method: str) -> dict[str, Any]:
+def defaults(method: str, recipe: str = DEFAULT_RECIPE) -> dict[str, Any]:
     """The settings :func:`build` uses for ``method`` unless ``hyper`` says otherwise.
 
     Note:
+        ``recipe`` is one of :data:`RECIPES`: ``"best"`` (the default: the best measured, a LayerNorm
+        critic for ``r2``; :func:`recipe_env_options` adds the goal-relative features on Meta-World) or
+        ``"paper"`` (the authors' settings, as the Table 1 grid's rows without a suffix ran them).
         SB3 SAC keyword arguments plus ``net_arch`` and ``weight_decay`` (both go into
         ``policy_kwargs``), the recipe every method takes alike — ``demo_fraction`` (the share of
         each batch drawn from the demonstrations, kept apart in an
@@ -167,20 +270,68 @@ def defaults(method: str) -> dict[str, Any]:
         (2.0, False, 1.0, 0.9, 0.95, [64, 64])
         >>> [defaults(m)["demo_fraction"] for m in ("sac", "demo", "r2", "stir2", "rlpd")]
         [0.0, 0.0, 0.5, None, 0.5]
+        >>> defaults("r2")["critic_layer_norm"], defaults("r2", recipe="paper")["critic_layer_norm"]
+        (True, False)
         >>> defaults("ddpg")
         Traceback (most recent call last):
         ...
         r2wrap.errors.InvalidParameterError: `method` should be one of ('sac', 'demo', ...). Received 'ddpg'
 
     Raises:
-        InvalidParameterError: an unknown method.
+        InvalidParameterError: an unknown method or recipe.
     """
     m = _check_method(method)
-    return copy.deepcopy({**_SAC, **_RECIPE, **_RECIPE_BY_METHOD.get(m, {}), **_METHOD_KEYS[m]})
+    best = _BEST_BY_METHOD.get(m, {}) if _check_recipe(recipe) == "best" else {}
+    return copy.deepcopy({**_SAC, **_RECIPE, **_RECIPE_BY_METHOD.get(m, {}), **_METHOD_KEYS[m], **best})
 
 
-def _validate_hyper(method: str, hyper: dict[str, Any] | None) -> dict[str, Any]:
-    h = defaults(method)
+def recipe_env_options(task: str, recipe: str = DEFAULT_RECIPE) -> dict[str, Any]:
+    """The env options ``recipe`` gives ``task`` (``r2wrap train`` merges them under the user's own).
+
+    Note:
+        ``"best"`` turns on Meta-World's goal-relative features (goal − hand, goal − object,
+        object − hand and their lengths, :class:`r2wrap.tasks.metaworld_env.MetaWorldTask`) for every
+        method: with them ``r2`` went from .09 to .94 on reach-v3 and ``stir2`` from .57 to 1.00
+        (benchmarks/RESULTS.md). Other tasks, and ``"paper"``, get none.
+
+    Example:
+        >>> recipe_env_options("metaworld/reach-v3"), recipe_env_options("reach-v3", "paper")
+        ({'relative_features': True}, {})
+        >>> recipe_env_options("pybullet/push-button-v0"), recipe_env_options("my_pkg.envs:MyEnv")
+        ({}, {})
+    """
+    if _check_recipe(recipe) != "best" or ":" in task:
+        return {}
+    from r2wrap.tasks import resolve_task
+
+    try:
+        suite = resolve_task(task).split("/", 1)[0]
+    except InvalidParameterError:  # a Gymnasium id or a name the env maker will refuse
+        return {}
+    return copy.deepcopy(_BEST_ENV_BY_SUITE.get(suite, {}))
+
+
+def check_hyper(method: str, hyper: dict[str, Any] | None, recipe: str = DEFAULT_RECIPE) -> dict[str, Any]:
+    """The settings :func:`build` would use: :func:`defaults` with ``hyper`` over them, each checked.
+
+    Example:
+        >>> check_hyper("r2", {"learning_rate": 3e-4})["learning_rate"]
+        0.0003
+        >>> try:
+        ...     check_hyper("r2", {"learning_rat": 3e-4})
+        ... except InvalidParameterError as exc:
+        ...     print(str(exc).split(". Valid")[0])
+        `hyper` holds keys that method 'r2' does not know: ['learning_rat'] (did you mean 'learning_rate'?)
+
+    Raises:
+        InvalidParameterError: an unknown method, recipe or key (with the closest valid key), or a
+            value of the wrong type or range.
+    """
+    return _validate_hyper(_check_method(method), hyper, recipe)
+
+
+def _validate_hyper(method: str, hyper: dict[str, Any] | None, recipe: str = DEFAULT_RECIPE) -> dict[str, Any]:
+    h = defaults(method, recipe)
     if hyper is None:
         return h
     if not isinstance(hyper, dict):
@@ -188,8 +339,13 @@ def _validate_hyper(method: str, hyper: dict[str, Any] | None) -> dict[str, Any]
     valid = set(h) | _SAC_EXTRA
     unknown = sorted(set(hyper) - valid)
     if unknown:
+        hints = [f"{k!r} -> {closest(k, valid)!r}" for k in unknown if closest(k, valid)]
+        if len(unknown) == 1 and hints:
+            hint = f" (did you mean {closest(unknown[0], valid)!r}?)"
+        else:
+            hint = f" (did you mean: {', '.join(hints)})" if hints else ""
         raise InvalidParameterError(
-            f"`hyper` holds keys that method {method!r} does not know: {unknown}. Valid keys: {sorted(valid)}"
+            f"`hyper` holds keys that method {method!r} does not know: {unknown}{hint}. Valid keys: {sorted(valid)}"
         )
     h.update(copy.deepcopy(hyper))
     for key in _WEIGHTS:
@@ -374,6 +530,7 @@ def build(
     seed: int | None,
     hyper: dict[str, Any] | None = None,
     tensorboard_log: str | None = None,
+    recipe: str = DEFAULT_RECIPE,
 ) -> tuple[Any, list[Any]]:
     """Build a comparison learner and the callbacks to pass to its ``learn``.
 
@@ -411,6 +568,8 @@ def build(
         seed: the seed of SB3 (networks, sampling) — the env is seeded by its maker.
         hyper: overrides of :func:`defaults` (SB3 SAC kwargs plus the method's weights).
         tensorboard_log: SB3's tensorboard folder.
+        recipe: whose :func:`defaults` ``hyper`` overrides (:data:`RECIPES`; the env options of a
+            recipe are the env maker's: :func:`recipe_env_options`).
 
     Returns:
         The model (an SB3 ``SAC`` or subclass) and the callbacks for ``model.learn(..., callback=)``.
@@ -423,18 +582,18 @@ def build(
         SpaceMismatchError: demonstrations whose shapes (or Dict keys) differ from the env's.
     """
     m = _check_method(method)
-    h = _validate_hyper(m, hyper)
+    h = _validate_hyper(m, hyper, recipe)
     demos = _check_demos(m, env, demos)
-    sac_kwargs, own, recipe = _split(m, h)
-    if demos is None and recipe["demo_fraction"]:
+    sac_kwargs, own, shared = _split(m, h)
+    if demos is None and shared["demo_fraction"]:
         if hyper and "demo_fraction" in hyper:
             raise InvalidParameterError(
-                f"`demo_fraction`={recipe['demo_fraction']!r} draws part of every batch from demonstrations, "
+                f"`demo_fraction`={shared['demo_fraction']!r} draws part of every batch from demonstrations, "
                 "but there are none (demos=None): pass demonstrations (--demos) or set demo_fraction=0"
             )
-        recipe["demo_fraction"] = 0.0  # r2 without demonstrations: R² on the online successes alone
-    _check_observations(m, env, recipe)
-    _check_her_start(env, recipe, demos, sac_kwargs["learning_starts"])
+        shared["demo_fraction"] = 0.0  # r2 without demonstrations: R² on the online successes alone
+    _check_observations(m, env, shared)
+    _check_her_start(env, shared, demos, sac_kwargs["learning_starts"])
     from r2wrap.baselines import _builders
 
-    return _builders.BUILDERS[m](env, demos, own, sac_kwargs, recipe=recipe, seed=seed, tensorboard_log=tensorboard_log)
+    return _builders.BUILDERS[m](env, demos, own, sac_kwargs, recipe=shared, seed=seed, tensorboard_log=tensorboard_log)

@@ -12,14 +12,24 @@ HELP = "train a method (SAC, SAC-Demo, SAC-R², ...) on a task and write a run f
 
 EPILOG = """\
 examples:
-  r2wrap train metaworld/button-press-v3 --method r2 --demos r2wrap/metaworld-button-press-v3/expert-v0 --steps 4000
+  r2wrap train metaworld/button-press-v3 --method r2 --demos r2wrap/metaworld-button-press-v3/expert-v0 \\
+      --steps 15000 --seed 0
+  r2wrap train metaworld/button-press-v3 --method r2 --demos r2wrap/metaworld-button-press-v3/expert-v0 \\
+      --recipe paper
   r2wrap train metaworld/reach-v3 --method sac --steps 20000 --set learning_rate=3e-4 --set net_arch=[256,256]
-  r2wrap train my_package.envs:MyEnv --method sac --env-option max_steps=200 --steps 10000
+  r2wrap train my_package.envs:MyEnv --method sac --env-option max_steps=200 --success-key solved --steps 10000
   r2wrap train --resume runs/metaworld-reach-v3/r2-seed0-20260101-120000
   r2wrap train --resume RUN_DIR --steps 40000          (extend a finished run)
 
-Options are merged in this order (later wins): the defaults, --config YAML, the flags, --set.
---set KEY=VALUE takes a run option (eval_every, ...) or a learner setting (learning_rate,
+Recipes: the default, --recipe best, is the best measured here (benchmarks/RESULTS.md): on Meta-World
+every method sees goal-relative features (env option relative_features=true: goal - hand, goal - object,
+object - hand and their lengths), and r2 has a LayerNorm critic (critic_layer_norm=true; rlpd has one
+in every recipe). --recipe paper is the paper's settings: raw observations, no LayerNorm (learning
+rate 1e-3 in both; the authors' 5e-3 is --set learning_rate=5e-3). A run's config.yaml states what its
+recipe chose.
+
+Options are merged in this order (later wins): the defaults (the recipe's), --config YAML, the flags,
+--set. --set KEY=VALUE takes a run option (eval_every, ...) or a learner setting (learning_rate,
 batch_size, gamma, net_arch, horizon, bonus, lambda_bc, ...; `hyper.KEY` to be explicit).
 Every method takes the recipe settings: demo_fraction (share of each batch drawn from the demos;
 r2, rlpd and ibrl 0.5, others 0), critic_layer_norm, n_critics, gradient_steps, learning_rate,
@@ -37,8 +47,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("task", nargs="?", help="a task (metaworld/reach-v3), a Gymnasium id or a module:Class entry point")
     p.add_argument(
         "--method",
-        help="sac, demo, fd, bc, sail, r2, stir2, bconly, rlpd, ibrl (default r2; "
+        help="sac, demo, fd, bc, sail, r2, stir2, bconly, rlpd, ibrl, in any case (default r2; "
         "on Dict-observation tasks, robotics/Fetch*: sac, demo, r2)",
+    )
+    p.add_argument(
+        "--recipe",
+        help="whose defaults: best (the default: the best measured, goal-relative features on Meta-World "
+        "and r2's LayerNorm critic) or paper (the paper's settings)",
     )
     p.add_argument("--demos", help="dataset id, e.g. r2wrap/metaworld-reach-v3/expert-v0 (see `r2wrap datasets list`)")
     p.add_argument("--steps", type=int, help="environment steps (default 20000)")
@@ -66,12 +81,29 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="an option for the env maker (repeatable)",
     )
+    p.add_argument(
+        "--success-key",
+        metavar="KEY",
+        help="your env's info key that holds success, when it is not success/is_success (a Gymnasium id or "
+        "module:Class)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
     return p
 
 
-_FLAGS = ("method", "demos", "steps", "seed", "eval_every", "eval_episodes", "eval_seed", "checkpoint_every", "run_dir")
+_FLAGS = (
+    "method",
+    "recipe",
+    "demos",
+    "steps",
+    "seed",
+    "eval_every",
+    "eval_episodes",
+    "eval_seed",
+    "checkpoint_every",
+    "run_dir",
+)
 
 
 def build_config(args: argparse.Namespace) -> Any:
@@ -87,9 +119,10 @@ def build_config(args: argparse.Namespace) -> Any:
     if args.task is not None:
         values["task"] = args.task
     for name in _FLAGS:
-        if getattr(args, name) is not None:
+        if getattr(args, name, None) is not None:
             values[name] = getattr(args, name)
     fields = set(TrainConfig.field_names()) - {"hyper", "env_options", "task"}
+    bare: list[str] = []
     for text in args.sets:
         key, value = parse_assignment(text)
         if key.startswith("hyper."):
@@ -100,14 +133,74 @@ def build_config(args: argparse.Namespace) -> Any:
             values[key] = value
         else:
             values["hyper"][key] = value
+            bare.append(key)
+    _check_set_keys(bare, values.get("method", "r2"), sorted(fields))
     for text in args.env_sets:
         key, value = parse_assignment(text)
         values["env_options"][key] = value
+    if getattr(args, "success_key", None):
+        values["env_options"]["success_key"] = args.success_key
     if args.no_progress:
         values["progress"] = False
     if "task" not in values:
         raise InvalidParameterError("name a TASK (e.g. metaworld/reach-v3), or --resume RUN_DIR")
     return TrainConfig.from_dict(values)
+
+
+def _check_set_keys(keys: list[str], method: object, fields: list[str]) -> None:
+    """A ``--set`` key that is neither a run option nor a setting of the method, with the closest of both."""
+    from r2wrap.baselines import registry
+
+    if not isinstance(method, str) or method.lower() not in registry.METHODS:
+        return  # the config names the unknown method
+    valid = registry.setting_names(method.lower())
+    for key in keys:
+        if key not in valid:
+            match = registry.closest(key, [*valid, *fields])
+            every = f"the run options {', '.join(fields)} and the settings {', '.join(valid)}"
+            hint = f"did you mean {match!r}?" if match else f"valid: {every}"
+            raise InvalidParameterError(f"`--set {key}`: unknown key for method {method.lower()!r}; {hint}")
+
+
+def check_before_training(cfg: Any) -> None:
+    """What ``train`` would find only after making the run folder: the dataset and the env.
+
+    Raises:
+        InvalidParameterError: a dataset id found nowhere (how to get it), an env that is not a task
+            and cannot be built, or one with a non-``Box`` action space.
+        MissingSuccessSignalError: an env whose steps report no success (add ``--success-key``).
+    """
+    from r2wrap.baselines.registry import defaults
+    from r2wrap.training.envs import check_env_trainable
+
+    if cfg.demos is not None:
+        from r2wrap.datasets.load import not_found_error
+        from r2wrap.datasets.location import dataset_dir
+
+        if dataset_dir(str(cfg.demos)) is None:
+            raise not_found_error(str(cfg.demos))
+    resolved = {**defaults(cfg.method), **cfg.hyper}
+    check_env_trainable(cfg.task, cfg.env_options, {k: resolved.get(k) for k in ("gamma", "horizon")})
+
+
+def describe_recipe(cfg: Any) -> str:
+    """One line: the run's recipe and the settings in which the recipes differ (printed before training).
+
+    Example:
+        >>> from r2wrap.training import TrainConfig
+        >>> print(describe_recipe(TrainConfig("metaworld/reach-v3", method="sac")))
+        recipe best (the best measured): relative_features=true, critic_layer_norm=false; --recipe paper: ...
+        >>> print(describe_recipe(TrainConfig("metaworld/reach-v3", recipe="paper")))
+        recipe paper (the paper's settings): relative_features=false, critic_layer_norm=false
+    """
+    from r2wrap.baselines.registry import defaults, recipe_env_options
+
+    shown = {k: cfg.env_options.get(k, False) for k in recipe_env_options(cfg.task, "best")}
+    shown["critic_layer_norm"] = {**defaults(cfg.method), **cfg.hyper}["critic_layer_norm"]
+    text = ", ".join(f"{k}={str(v).lower()}" for k, v in shown.items())
+    if cfg.recipe == "best":
+        return f"recipe best (the best measured): {text}; --recipe paper: the paper's settings"
+    return f"recipe {cfg.recipe} (the paper's settings): {text}"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -127,6 +220,8 @@ def run(args: argparse.Namespace) -> int:
             cfg = cfg.replace(progress=False)
     else:
         cfg = build_config(args)
+        check_before_training(cfg)
+        print(describe_recipe(cfg))
     try:
         result = train(cfg, resume=bool(args.resume), echo=print)
     except KeyboardInterrupt:

@@ -24,11 +24,19 @@ class TrainConfig:
     """One training run: the task, the method and its settings, how to evaluate and checkpoint.
 
     Note:
-        ``hyper`` holds overrides of :func:`r2wrap.baselines.defaults` (the authors' settings:
-        [64, 64] nets, γ 0.95, batch 64, buffer 100k, τ 0.005, α auto, 1000 steps before learning,
-        L = 5, b at the bound of eq. (1)), including the recipe settings every method takes alike
+        ``recipe`` picks the defaults (:data:`r2wrap.baselines.registry.RECIPES`): ``"best"``, the
+        best measured (goal-relative features on Meta-World for every method, a LayerNorm critic for
+        ``r2``), or ``"paper"``, the authors' settings ([64, 64] nets, γ 0.95, batch 64, buffer 100k,
+        τ 0.005, α auto, 1000 steps before learning, L = 5, b at the bound of eq. (1), raw
+        observations, no LayerNorm; learning rate 1e-3 in both). What a recipe changes is written into
+        ``hyper`` and ``env_options`` when the config is made, under the values given there, so a run's
+        ``config.yaml`` states every setting its recipe chose. ``hyper`` holds overrides of
+        :func:`r2wrap.baselines.defaults`, including the recipe settings every method takes alike
         (``demo_fraction``, ``critic_layer_norm``, ``n_critics``, ``gradient_steps``,
         ``learning_rate``, ``cql_weight``); the resolved settings are written to the run folder's ``config.yaml``.
+        Names are checked here, before any run folder exists: the method (case-insensitive), the
+        ``hyper`` keys (each with the closest valid one), and that a method that needs
+        demonstrations has ``demos`` (naming the task's shipped dataset).
         Evaluation is deterministic (the policy's mean action) on a separate env seeded
         ``eval_seed`` (default ``seed + 1_000_000``) and rebuilt for every evaluation, so every
         evaluation sees the same ``eval_episodes`` goals and costs the training run no RNG
@@ -37,12 +45,15 @@ class TrainConfig:
 
     Example:
         >>> cfg = TrainConfig("metaworld/reach-v3", method="r2", steps=1000)
-        >>> cfg.eval_episodes, cfg.resolved_eval_seed
-        (50, 1000000)
+        >>> cfg.eval_episodes, cfg.resolved_eval_seed, cfg.env_options, cfg.hyper
+        (50, 1000000, {'relative_features': True}, {})
+        >>> paper = TrainConfig("metaworld/reach-v3", method="R2", recipe="paper")
+        >>> paper.method, paper.env_options, paper.hyper
+        ('r2', {}, {'critic_layer_norm': False})
         >>> TrainConfig.from_dict({"task": "metaworld/reach-v3", "stpes": 10})
         Traceback (most recent call last):
         ...
-        r2wrap.errors.InvalidParameterError: unknown option(s) ['stpes']; valid: task, method, ...
+        r2wrap.errors.InvalidParameterError: unknown option(s) ['stpes'] (did you mean 'steps'?); valid: task, ...
         >>> TrainConfig("metaworld/reach-v3", eval_episodes=0)
         Traceback (most recent call last):
         ...
@@ -55,7 +66,9 @@ class TrainConfig:
     task: str
     """A name of :data:`r2wrap.tasks.TASKS`, a Gymnasium id, or a ``module:Class`` entry point."""
     method: str = "r2"
-    """One of :data:`r2wrap.baselines.METHODS`."""
+    """One of :data:`r2wrap.baselines.METHODS` (any case)."""
+    recipe: str = "best"
+    """Whose defaults: ``"best"`` (the best measured) or ``"paper"`` (the authors' settings)."""
     demos: str | None = None
     """A dataset id for :func:`r2wrap.datasets.load` (None: no demonstrations)."""
     demo_episodes: int | None = None
@@ -84,7 +97,14 @@ class TrainConfig:
     """Torch CPU threads (small nets run fastest on one; 0: torch's default)."""
 
     def __post_init__(self) -> None:
+        from r2wrap.baselines.registry import recipe_env_options, resolve_method
+
+        if isinstance(self.method, str):
+            self.method = resolve_method(self.method)
         self.validate()
+        # the recipe's settings, under the ones given (a config read back from config.yaml has them already)
+        self.hyper = {**_recipe_hyper(self.method, self.recipe), **self.hyper}
+        self.env_options = {**recipe_env_options(self.task, self.recipe), **self.env_options}
 
     # ------------------------------------------------------------------ validation
     def validate(self) -> None:
@@ -113,6 +133,19 @@ class TrainConfig:
                 raise InvalidParameterError(f"`{name}` should be a mapping of names to values. Received {value!r}")
         if not isinstance(self.progress, bool):
             raise InvalidParameterError(f"`progress` should be true or false. Received {self.progress!r}")
+        self._validate_names()
+
+    def _validate_names(self) -> None:
+        """The method, recipe and ``hyper`` keys by name, and demonstrations for the methods that need them."""
+        from r2wrap.baselines import registry
+
+        registry.resolve_method(self.method)
+        registry.check_hyper(self.method.lower(), dict(self.hyper), self.recipe)  # and the recipe's name
+        if self.demos is None and self.method.lower() in registry.NEEDS_DEMOS:
+            raise InvalidParameterError(
+                f"method {self.method!r} needs demonstrations: set `demos` (--demos) to a dataset id, "
+                f"{_dataset_hint(self.task)}"
+            )
 
     @property
     def resolved_eval_seed(self) -> int:
@@ -132,7 +165,11 @@ class TrainConfig:
             raise InvalidParameterError(f"a config should be a mapping of options. Received {type(values).__name__}")
         unknown = sorted(set(values) - set(cls.field_names()))
         if unknown:
-            raise InvalidParameterError(f"unknown option(s) {unknown}; valid: {', '.join(cls.field_names())}")
+            from r2wrap.baselines.registry import closest
+
+            hints = [m for m in (closest(k, cls.field_names()) for k in unknown) if m]
+            hint = f" (did you mean {', '.join(repr(h) for h in hints)}?)" if hints else ""
+            raise InvalidParameterError(f"unknown option(s) {unknown}{hint}; valid: {', '.join(cls.field_names())}")
         if "task" not in values:
             raise InvalidParameterError("the config names no `task`")
         vals = copy.deepcopy(dict(values))
@@ -151,6 +188,30 @@ class TrainConfig:
     def replace(self, **changes: Any) -> TrainConfig:
         """A copy with some options changed (validated)."""
         return TrainConfig.from_dict({**self.to_dict(), **changes})
+
+
+def _recipe_hyper(method: str, recipe: str) -> dict[str, Any]:
+    """The settings in which ``recipe``'s defaults differ from :func:`r2wrap.baselines.defaults`'s."""
+    from r2wrap.baselines.registry import defaults
+
+    base, own = defaults(method), defaults(method, recipe)
+    return {k: v for k, v in own.items() if base.get(k) != v}
+
+
+def _dataset_hint(task: str) -> str:
+    """The task's shipped expert dataset to pass as ``--demos``, or where to get one."""
+    try:
+        from r2wrap.datasets.ids import SHIPPED, dataset_id
+
+        shipped = dataset_id(task)
+    except (ImportError, InvalidParameterError):
+        shipped = None
+    else:
+        if shipped not in SHIPPED:
+            return f"e.g. `--demos {shipped}` after `r2wrap datasets build {task}`"
+    if shipped is not None:
+        return f"e.g. the task's shipped expert dataset: `--demos {shipped}`"
+    return "from `r2wrap datasets list` (or build one with `r2wrap datasets build TASK`)"
 
 
 def _int(name: str, value: object, minimum: int) -> int:

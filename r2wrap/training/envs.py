@@ -7,10 +7,14 @@ from typing import Any
 
 import gymnasium as gym
 
-from r2wrap.errors import InvalidParameterError
+from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 from r2wrap.wrapper import RewardRelabelWrapper
 
-__all__ = ["env_maker"]
+__all__ = ["check_env_trainable", "env_maker"]
+
+#: The option of a user's env (a Gymnasium id or ``module:Class``) that goes to the
+#: :class:`~r2wrap.RewardRelabelWrapper` r2wrap puts around it, not to the env: the info key of success.
+SUCCESS_KEY = "success_key"
 
 EnvMaker = Callable[[int], gym.Env[Any, Any]]
 
@@ -61,6 +65,8 @@ def env_maker(task: str, options: Mapping[str, Any] | None = None, report: Mappi
         seeded through ``make(seed=)``), a registered Gymnasium id, or a ``module:Class`` entry point
         (a user's own env). A user's env is wrapped in :class:`r2wrap.RewardRelabelWrapper` (unless it
         already is) and seeded at its first reset; it must end its episodes itself (a time limit).
+        Its option ``success_key`` (``r2wrap train --success-key KEY``) goes to that wrapper: the
+        info key that holds success, for an env that reports it under another name.
         Nothing is built until the function is called, but the name is checked now. ``report``
         (``gamma``, ``horizon``: the learner's) configures the wrapper's ``info["r2"]`` report of a
         task of :data:`r2wrap.tasks.TASKS` unless ``options`` sets them; the learner-side buffer
@@ -82,6 +88,10 @@ def env_maker(task: str, options: Mapping[str, Any] | None = None, report: Mappi
     """
     opts = dict(options or {})
     report = {k: v for k, v in (report or {}).items() if v is not None}
+    if opts.get(SUCCESS_KEY) is not None:
+        report[SUCCESS_KEY] = opts.pop(SUCCESS_KEY)
+    else:
+        opts.pop(SUCCESS_KEY, None)
     if ":" in task:
         try:
             creator = gym.envs.registration.load_env_creator(task)
@@ -92,6 +102,11 @@ def env_maker(task: str, options: Mapping[str, Any] | None = None, report: Mappi
 
     name = task if "/" in task else f"metaworld/{task}"
     if name in tasks.TASKS:
+        if SUCCESS_KEY in report:
+            raise InvalidParameterError(
+                f"`success_key` {report[SUCCESS_KEY]!r}: task {name!r} reports its own success "
+                "(info['is_success']); drop --success-key"
+            )
         # The wrapper's info["r2"] report uses the learner's gamma and horizon unless the user set them.
         opts = {**report, **opts}
         return lambda seed: tasks.make_env(name, seed=seed, **opts)
@@ -104,3 +119,64 @@ def env_maker(task: str, options: Mapping[str, Any] | None = None, report: Mappi
             f"{exc}; or a registered Gymnasium id, or a `module:Class` entry point of your own env"
         ) from None
     raise AssertionError("unreachable")  # resolve_task accepted what TASKS lacks
+
+
+def check_env_trainable(
+    task: str, options: Mapping[str, Any] | None = None, report: Mapping[str, Any] | None = None
+) -> None:
+    """Refuse, before any run folder exists, a user's env that ``r2wrap train`` could not train on.
+
+    Note:
+        The tasks of :data:`r2wrap.tasks.TASKS` are known to be fit and are not built. A Gymnasium id
+        or ``module:Class`` is built once, reset and stepped once with a random action: its action
+        space must be a ``Box`` (every learner is SB3's SAC or a subclass), and its steps must report
+        success, as :class:`~r2wrap.RewardRelabelWrapper` reads it (``info["success"]``,
+        ``info["is_success"]`` or the ``success_key`` option).
+
+    Example:
+        >>> check_env_trainable("r2wrap.testing.envs:TaggedEnv")
+        >>> check_env_trainable("Pendulum-v1")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.MissingSuccessSignalError: task 'Pendulum-v1' reports no success: ... add `--success-key KEY` ...
+
+    Raises:
+        InvalidParameterError: an unknown task, or an action space that is not a ``Box``.
+        MissingSuccessSignalError: no success signal in the first step's info.
+    """
+    from r2wrap import tasks
+
+    name = task if "/" in task or ":" in task else f"metaworld/{task}"
+    make = env_maker(task, options, report)
+    if name in tasks.TASKS:
+        return
+    env = make(0)
+    try:
+        space = env.action_space
+        if not isinstance(space, gym.spaces.Box):
+            raise InvalidParameterError(
+                f"task {task!r} has a {space} action space; r2wrap train's learners (SB3's SAC and its "
+                "subclasses) need a continuous one (gymnasium.spaces.Box)"
+            )
+        env.reset()
+        try:
+            _, _, _, _, info = env.step(space.sample())
+        except MissingSuccessSignalError as exc:
+            given = (report or {}).get(SUCCESS_KEY) or (options or {}).get(SUCCESS_KEY)
+            where = f" under `--success-key` {given!r}" if given else ""
+            raise MissingSuccessSignalError(
+                f"task {task!r} reports no success{where}: {_info_keys(str(exc))}add `--success-key KEY` naming "
+                "the info key that holds success (in Python: RewardRelabelWrapper(env, success_key=... or "
+                "success_fn=...); `r2wrap check` lists what else to change)"
+            ) from None
+        del info
+    finally:
+        env.close()
+
+
+def _info_keys(message: str) -> str:
+    """``"its info has keys [...]; "`` from the wrapper's message, or nothing."""
+    start = message.find("its info has keys")
+    if start < 0:
+        return ""
+    return message[start:].split(", none of", 1)[0] + "; "

@@ -134,6 +134,10 @@ class RunFolder:
     def read_config(self) -> dict[str, Any]:
         """Read ``config.yaml`` back (for ``--resume``).
 
+        Note:
+            A folder written before runs had a ``recipe`` ran the authors' settings: its options read
+            back with ``recipe: paper``, so a resume continues it with the settings it began with.
+
         Raises:
             InvalidParameterError: the folder has no readable ``config.yaml``.
         """
@@ -141,7 +145,11 @@ class RunFolder:
 
         if not self.config_yaml.is_file():
             raise InvalidParameterError(f"{str(self.path)!r} is not a run folder: it has no config.yaml")
-        return load_yaml(self.config_yaml)
+        config = load_yaml(self.config_yaml)
+        options = config.get("options")
+        if isinstance(options, dict) and "recipe" not in options:
+            options["recipe"] = "paper"
+        return config
 
     def write_curve(self, history: Sequence[Mapping[str, Any]]) -> None:
         """Write ``curve.csv`` from the evaluation history."""
