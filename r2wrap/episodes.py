@@ -14,7 +14,15 @@ from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
 from r2wrap.schedule import BonusSchedule
 
-__all__ = ["Episode", "EpisodeEnd", "EpisodeRelabeler", "episode_end", "make_schedule"]
+__all__ = [
+    "Episode",
+    "EpisodeEnd",
+    "EpisodeRelabeler",
+    "episode_end",
+    "episode_ends",
+    "last_step_flags",
+    "make_schedule",
+]
 
 
 class EpisodeEnd(Enum):
@@ -35,7 +43,8 @@ class EpisodeEnd(Enum):
 
         :func:`episode_end` classifies a step; :class:`EpisodeRelabeler`,
         :class:`r2wrap.RewardRelabelWrapper`, :class:`r2wrap.sb3.R2Callback`, the R² and return
-        replay buffers and :func:`r2wrap.testing.assert_relabelled` all read it.
+        replay buffers and :func:`r2wrap.testing.assert_relabelled` all read it, and
+        :func:`episode_ends` applies it to the last step of each episode of a dataset.
 
     Example:
         >>> [(e.name, e.success, e.recorded, e.bootstrap) for e in EpisodeEnd][2:]
@@ -80,6 +89,72 @@ def episode_end(terminated: bool, truncated: bool, success: bool) -> EpisodeEnd 
     if truncated:
         return EpisodeEnd.TRUNCATED
     return None
+
+
+def episode_ends(
+    lengths: ArrayLike, terminated: ArrayLike, truncated: ArrayLike, success: ArrayLike
+) -> list[EpisodeEnd]:
+    """How each episode of a dataset ended: :func:`episode_end` of its last step.
+
+    Note:
+        The one reader of a recorded episode's end: :func:`r2wrap.datasets.to_transitions`,
+        :func:`r2wrap.sb3.add_demonstrations` and :func:`r2wrap.torchrl.add_demonstrations` all
+        call it, so a demonstration gets the bonus exactly where an online episode would. The
+        arrays are flat, the episodes laid end to end (``lengths`` of them); only each episode's
+        last step is read. A time-limit cut is never a success, whatever its success flag says. A
+        last step with neither flag is an episode the recorder stopped mid-way:
+        ``EpisodeEnd.ABANDONED`` (no bonus; its last row is a cut to bootstrap through, never joined
+        to the next episode).
+
+    Example:
+        >>> [e.name for e in episode_ends([2, 1, 1], [0, 1, 0, 0], [0, 0, 1, 0], [1, 1, 1, 1])]
+        ['SUCCESS', 'TRUNCATED', 'ABANDONED']
+
+    Args:
+        lengths: each episode's number of steps (≥ 1).
+        terminated, truncated: each step's flags.
+        success: each step's success signal.
+
+    Raises:
+        InvalidParameterError: a length < 1, or flags that are not one per step.
+    """
+    lens = np.asarray(lengths, dtype=np.int64).reshape(-1)
+    if lens.size and lens.min() < 1:
+        raise InvalidParameterError(f"`lengths` should all be >= 1. Received {lens.tolist()}")
+    n = int(lens.sum())
+    flags = {name: np.asarray(v, dtype=bool).reshape(-1) for name, v in
+             (("terminated", terminated), ("truncated", truncated), ("success", success))}  # fmt: skip
+    for name, arr in flags.items():
+        if arr.size != n:
+            raise InvalidParameterError(f"`{name}` should have one entry per step ({n}). Received {arr.size}")
+    last = np.cumsum(lens) - 1
+    te, tr, su = (flags[k][last].tolist() for k in ("terminated", "truncated", "success"))
+    return [episode_end(t, c, s) or EpisodeEnd.ABANDONED for t, c, s in zip(te, tr, su, strict=True)]
+
+
+def last_step_flags(
+    lengths: ArrayLike, ends: list[EpisodeEnd], terminated: ArrayLike, truncated: ArrayLike
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Per step, (terminal, cut) as a replay buffer writes them, each episode's last step from its end.
+
+    Note:
+        ``terminal``: the step ends its episode with no bootstrap (a success or a failure); ``cut``:
+        it ends it with a bootstrap (a time-limit cut, an abandoned episode), SB3's ``timeouts`` and
+        TorchRL's ``truncated``. A step before an episode's last keeps its own flags (termination
+        winning).
+
+    Example:
+        >>> ends = episode_ends([2, 1], [0, 0, 0], [0, 1, 0], [0, 0, 1])
+        >>> [a.astype(int).tolist() for a in last_step_flags([2, 1], ends, [0, 0, 0], [0, 1, 0])]
+        [[0, 0, 0], [0, 1, 1]]
+    """
+    lens = np.asarray(lengths, dtype=np.int64).reshape(-1)
+    last = np.cumsum(lens) - 1
+    terminal = np.asarray(terminated, dtype=bool).reshape(-1).copy()
+    cut = np.asarray(truncated, dtype=bool).reshape(-1) & ~terminal
+    terminal[last] = [e in (EpisodeEnd.SUCCESS, EpisodeEnd.FAILURE) for e in ends]
+    cut[last] = [e.bootstrap for e in ends]
+    return terminal, cut
 
 
 def make_schedule(

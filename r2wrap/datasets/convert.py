@@ -9,38 +9,79 @@ import numpy as np
 from numpy.typing import NDArray
 
 from r2wrap.bound import check_bonus, default_bonus, validate_horizon, validate_success_reward
+from r2wrap.episodes import EpisodeEnd, episode_ends
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, steps_to_end, validate_mode
 from r2wrap.transitions import Transitions
 
-__all__ = ["as_records", "episode_success", "to_transitions"]
+__all__ = ["as_records", "dataset_end", "dataset_success_reward", "episode_success", "success_flag", "to_transitions"]
 
 DEFAULT_SUCCESS_REWARD = 100.0
 
 
-def episode_success(episode: Any) -> bool:
-    """Whether an episode ended in success: ``infos["success"]`` of its last step, else a termination.
+def success_flag(episode: Any) -> bool:
+    """The success signal on an episode's last step: ``infos["success"]`` (or ``"is_success"``), else a termination.
 
-    The termination fallback is right for R²-form envs only (they terminate on success, and a time
-    limit truncates instead).
+    Note:
+        The termination fallback is right for R²-form envs only (they terminate on success, and a time
+        limit truncates instead). This is what the data says; whether the episode counts as a success
+        is :func:`dataset_end`'s to say (a truncation never is).
     """
     infos = getattr(episode, "infos", None) or {}
     for key in ("success", "is_success"):
         if key in infos and len(infos[key]):
             return bool(np.asarray(infos[key])[-1])
-    return bool(np.asarray(episode.terminations)[-1]) and not bool(np.asarray(episode.truncations)[-1])
+    return bool(np.asarray(episode.terminations)[-1])
+
+
+def dataset_end(episode: Any) -> EpisodeEnd:
+    """How a recorded episode ended: :func:`r2wrap.episodes.episode_ends` of its last step's flags.
+
+    Example:
+        >>> from types import SimpleNamespace
+        >>> cut = SimpleNamespace(terminations=[False, False], truncations=[False, True],
+        ...                       infos={"success": [False, False, True]})
+        >>> dataset_end(cut).name  # a time-limit cut is never a success, whatever its flag says
+        'TRUNCATED'
+    """
+    term, trunc = np.asarray(episode.terminations, dtype=bool), np.asarray(episode.truncations, dtype=bool)
+    if term.size == 0 or term.shape != trunc.shape:
+        raise InvalidParameterError(
+            f"an episode should have T >= 1 terminations and as many truncations. Received {term.size} and {trunc.size}"
+        )
+    flag = np.zeros(term.size, dtype=bool)
+    flag[-1] = success_flag(episode)
+    return episode_ends([term.size], term, trunc, flag)[0]
+
+
+def episode_success(episode: Any) -> bool:
+    """Whether an episode ended in success: terminated with its success signal on (:func:`dataset_end`)."""
+    return dataset_end(episode).success
+
+
+def dataset_success_reward(source: Any) -> float | None:
+    """R as a ``MinariDataset``'s metadata gives it (``success_reward``); None for anything else.
+
+    Note:
+        The demonstration loaders read it before they flatten the dataset (a
+        :class:`~r2wrap.transitions.Transitions` does not carry it), so a bonus defaults to the bound
+        for the dataset's own R.
+    """
+    if not hasattr(source, "iterate_episodes"):
+        return None
+    meta = getattr(getattr(source, "storage", None), "metadata", {}) or {}
+    reward = meta.get("success_reward")
+    return None if reward is None else float(reward)
 
 
 def _episodes(source: Any, verify: bool) -> tuple[list[Any], float | None]:
     if hasattr(source, "iterate_episodes"):
         from r2wrap.datasets.load import check_content, iter_episodes
 
-        meta = getattr(getattr(source, "storage", None), "metadata", {}) or {}
-        reward = meta.get("success_reward")
         episodes = list(iter_episodes(source))
         if verify:  # also for a dataset opened by Minari itself; the digest costs ~2 ms here
             check_content(source, episodes)
-        return episodes, (float(reward) if reward is not None else None)
+        return episodes, dataset_success_reward(source)
     if isinstance(source, Iterable) and not isinstance(source, str | bytes):
         return list(source), None
     raise InvalidParameterError(
@@ -111,6 +152,10 @@ def to_transitions(
     Note:
         In each successful episode the L (``horizon``) non-final transitions before the success get
         the bonus b (:func:`r2wrap.relabel_rewards`); failed or truncated episodes keep their rewards.
+        How an episode ended is :func:`r2wrap.episodes.episode_ends` of its last step: terminated with
+        its success signal on (``infos["success"]``, else the termination itself) is a success; a
+        time-limit cut never is, whatever its flag says; a last step with neither flag is no success
+        either. ``success`` holds that outcome, the flags are kept as recorded.
         ``bonus=None`` takes the largest b eq. (1) allows for R, L and ``gamma``
         (:func:`r2wrap.max_bonus`); ``bonus=0`` keeps the raw rewards (SAC-Demo). R is
         ``success_reward``, else the dataset's metadata ``success_reward``, else 100. Every
@@ -161,7 +206,10 @@ def to_transitions(
     )
     arrays = _stack(episodes)
     lengths = np.array([len(np.asarray(ep.rewards)) for ep in episodes], dtype=np.int64)
-    success = np.array([episode_success(ep) for ep in episodes], dtype=bool)
+    flags = np.zeros(int(lengths.sum()), dtype=bool)
+    flags[np.cumsum(lengths) - 1] = [success_flag(ep) for ep in episodes]
+    ends = episode_ends(lengths, arrays["term"], arrays["trunc"], flags)  # a cut is never a success
+    success = np.array([end.success for end in ends], dtype=bool)
     rewards = arrays["rew"] if b == 0 else relabel_rewards(arrays["rew"], success, n, b, mode=m, lengths=lengths)
     total = int(lengths.sum())
     return Transitions(

@@ -5,16 +5,28 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
-from r2wrap.bound import check_bonus, default_bonus, validate_horizon
+from r2wrap.bound import check_bonus, default_bonus, validate_horizon, validate_success_reward
+from r2wrap.episodes import episode_ends, last_step_flags
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.relabel import Mode, bonus_mask, validate_mode
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.transitions import Transitions
 
-__all__ = ["add_demonstrations", "as_transitions", "demo_layout"]
+__all__ = ["add_demonstrations", "as_transitions", "buffer_actions", "demo_layout"]
+
+DEFAULT_SUCCESS_REWARD = 100.0
+
+
+def _declared_success_reward(demos: Any) -> float | None:
+    if isinstance(demos, Transitions):
+        return None
+    from r2wrap.datasets.convert import dataset_success_reward
+
+    return dataset_success_reward(demos)
 
 
 def as_transitions(demos: Any) -> Transitions:
@@ -39,11 +51,63 @@ def _check_spaces(buffer: ReplayBuffer, demos: Transitions) -> None:
     want = buffer.obs_shape  # a DictReplayBuffer's is a dict key -> shape
     want_obs = {k: tuple(v) for k, v in sorted(want.items())} if isinstance(want, dict) else tuple(want)
     want_act = (buffer.action_dim,)
+    if isinstance(buffer.action_space, spaces.Discrete) and act_shape == ():
+        act_shape = want_act  # a Discrete action is a scalar per step; SB3 stores it in a column of 1
     if obs_shape != want_obs or act_shape != want_act:
         raise SpaceMismatchError(
             f"demonstrations do not match the buffer: observations {obs_shape} vs the buffer's {want_obs}, "
             f"actions {act_shape} vs the buffer's {want_act}"
         )
+
+
+def buffer_actions(action_space: Any, actions: Any) -> np.ndarray:
+    """Actions in env units as SB3 stores them in its buffers: scaled to [-1, 1] for a ``Box``.
+
+    Note:
+        SB3's off-policy learners (SAC, TD3, DDPG) store ``policy.scale_action(a) = 2 (a − low) /
+        (high − low) − 1`` for a ``Box`` action space and feed that to the critics and the actor
+        (``OffPolicyAlgorithm._sample_action``); other spaces (DQN's ``Discrete``, ``MultiDiscrete``,
+        ``MultiBinary``) are stored as they are. Demonstrations are written the same way, so a BC loss
+        compares the policy's output with demo actions on one scale. The map is SB3's, unclipped: a
+        demo action outside the box lands outside [-1, 1].
+
+    Example:
+        >>> buffer_actions(spaces.Box(-2, 2, (1,)), np.array([[2.0], [-1.0]])).tolist()
+        [[1.0], [-0.5]]
+        >>> buffer_actions(spaces.Discrete(3), np.array([2, 0])).tolist()
+        [2, 0]
+
+    Raises:
+        InvalidParameterError: a ``Box`` with an infinite bound (SB3 cannot scale into it either).
+    """
+    a = np.asarray(actions)
+    if not isinstance(action_space, spaces.Box):
+        return a
+    low, high = (np.asarray(x, dtype=np.float64).reshape(-1) for x in (action_space.low, action_space.high))
+    if not (np.isfinite(low).all() and np.isfinite(high).all()):
+        raise InvalidParameterError(
+            f"SB3 stores Box actions scaled to [-1, 1] from the space's bounds; the action space {action_space} "
+            "has an infinite bound, so demonstration actions cannot be stored on SB3's scale"
+        )
+    flat = a.reshape(len(a), -1).astype(np.float64)
+    return (2.0 * ((flat - low) / (high - low)) - 1.0).reshape(a.shape)
+
+
+def _success_reward(buffer: ReplayBuffer, given: float | None, declared: float | None) -> float:
+    """R: an R² buffer's own (``given`` and the dataset's must agree), else ``given``, the dataset's, 100."""
+    own = getattr(buffer, "success_reward", None) if isinstance(buffer, R2BufferMixin) else None
+    if own is None:
+        r = given if given is not None else (declared if declared is not None else DEFAULT_SUCCESS_REWARD)
+        return validate_success_reward(r)
+    for what, value in (("`success_reward`", given), ("the dataset's success_reward", declared)):
+        if value is not None and float(value) != float(own):
+            raise InvalidParameterError(
+                f"{what} is {value:g} but the R2 buffer's success_reward is {own:g}: "
+                f"its bonus bound is for R = {own:g}. "
+                "Build the buffer with the dataset's R (replay_buffer_kwargs=dict(success_reward=...)); "
+                "nothing was written"
+            )
+    return float(own)
 
 
 def _write_observations(store: Any, values: Any, idx: np.ndarray, rows: np.ndarray) -> None:
@@ -105,7 +169,14 @@ def add_demonstrations(
         on and the episode succeeded, the L non-final transitions before it get the bonus b.
         Into an :class:`r2wrap.sb3.R2ReplayBuffer` the bonus follows that buffer's schedule (pass no
         ``bonus``); into any other SB3 buffer b is written once (default: the largest eq. (1) allows
-        for R and ``gamma``). The writes are vectorized: one array assignment per field. With
+        for R and ``gamma``). How each episode ended is :func:`r2wrap.episodes.episode_ends` of its
+        last step, the one reading every dataset loader shares: terminated with the success signal on
+        is a success; a time-limit cut never is, whatever ``success`` says (its last row is written
+        as a timeout and bootstraps); a last step with neither flag is written as a cut too. R is
+        ``success_reward``, else the dataset's metadata ``success_reward`` (a ``MinariDataset``),
+        else 100; an R² buffer's own R must agree with both. Actions are stored on SB3's scale
+        (:func:`buffer_actions`: scaled to [-1, 1] for a ``Box``, as SB3 stores its own; as they are
+        for ``Discrete``). The writes are vectorized: one array assignment per field. With
         ``n_envs > 1`` each env column holds consecutive transitions; where an episode is split
         between two columns its last transition in the first column is marked as a time-limit
         truncation (bootstrapped, never terminal), so 1-step and n-step targets stay exact. Call it
@@ -136,7 +207,8 @@ def add_demonstrations(
         demos: a ``minari.MinariDataset``, an iterable of Minari episodes, or a ``Transitions``.
         horizon: L (default 5; an R² buffer's own).
         bonus: b for a plain buffer (default: ``max_bonus(R, L, gamma)``).
-        success_reward: R (default: the R² buffer's, else 100).
+        success_reward: R (default: an R² buffer's; for another buffer the dataset's metadata
+            ``success_reward``, else 100).
         gamma: the learner's discount, for the default bonus of a plain buffer (without it, the
             undiscounted bound R/L, with an :class:`~r2wrap.errors.UndiscountedBoundWarning`).
         relabel: False writes the rewards as they are (SAC-Demo).
@@ -147,8 +219,10 @@ def add_demonstrations(
         SpaceMismatchError: the demos' observation/action shapes differ from the buffer's (both named).
         BonusAboveBoundError: ``bonus`` above eq. (1) for R, L and ``gamma``.
         InvalidParameterError: a bonus given for an R² buffer, bad L/b/mode, more demos than the buffer holds,
-            non-finite rewards.
+            non-finite rewards, an R (given or the dataset's) other than an R² buffer's, a ``Box``
+            action space with an infinite bound.
     """
+    declared = _declared_success_reward(demos)  # a Transitions does not carry it: read it before converting
     store = getattr(buffer, "demo_store", None)
     if callable(store):  # a demo-mixing buffer keeps its demonstrations apart (r2wrap/sb3/demo_mix.py)
         buffer, demos = store(demos)
@@ -186,19 +260,20 @@ def add_demonstrations(
             "`bonus` is set by the R2 buffer's schedule; pass it as replay_buffer_kwargs, not here. "
             f"Received bonus={bonus!r}"
         )
+    r = _success_reward(buffer, success_reward, declared)
+    actions = buffer_actions(buffer.action_space, t.actions)
     b = 0.0  # validated before anything is written: a bad input leaves the buffer as it was
     if relabel and not is_r2:
-        r = 100.0 if success_reward is None else success_reward
         if bonus is None:
             b = default_bonus(r, L, gamma, owner="add_demonstrations")
         else:
             b = check_bonus(bonus, r, L, gamma, allow_above_bound=allow_above_bound)
     lengths = t.lengths
-    ends = np.cumsum(lengths) - 1
-    mask = bonus_mask(lengths, np.asarray(t.success, dtype=bool)[ends], L) if relabel else np.zeros(n, bool)
+    ends = episode_ends(lengths, t.terminations, t.truncations, t.success)  # a time-limit cut is never a success
+    success = np.repeat([end.success for end in ends], lengths).astype(bool)
+    mask = bonus_mask(lengths, success[np.cumsum(lengths) - 1], L) if relabel else np.zeros(n, bool)
     steps = np.asarray(t.steps_to_end, dtype=np.int64)
-    terminal = np.asarray(t.terminations, dtype=bool)
-    timeout = np.asarray(t.truncations, dtype=bool) & ~terminal
+    terminal, timeout = last_step_flags(lengths, ends, t.terminations, t.truncations)
     # A column that ends inside an episode: bootstrap there, as at a time limit.
     cut = np.zeros(idx.shape, dtype=bool)
     cut[-1] = steps[idx[-1]] != 0
@@ -206,12 +281,12 @@ def add_demonstrations(
     rows = (buffer.pos + np.arange(rows_needed)) % buffer.buffer_size
     _write_observations(buffer.observations, t.observations, idx, rows)
     _write_observations(buffer.next_observations, t.next_observations, idx, rows)
-    buffer.actions[rows] = np.asarray(t.actions)[idx].reshape(buffer.actions[rows].shape)
+    buffer.actions[rows] = actions[idx].reshape(buffer.actions[rows].shape)
     buffer.dones[rows] = (terminal | timeout)[idx] | cut
     buffer.timeouts[rows] = timeout[idx] | cut
     if isinstance(buffer, R2BufferMixin):
         # The R2 buffer keeps the distance to the success for the bonus steps and the final one.
-        kept = np.where(mask | (relabel & (steps == 0) & np.asarray(t.success, dtype=bool)), steps, -1)
+        kept = np.where(mask | (relabel & (steps == 0) & success), steps, -1)
         buffer._after_demo_rows(rows, raw[idx], kept[idx].astype(np.int32), np.ones(idx.shape, dtype=bool))
     else:
         labelled = raw.copy()

@@ -51,7 +51,8 @@ class Steps:
         stream: (N,) the trajectory each step continues: a collector's trajectory id, else the env index.
         by_traj: whether ``stream`` holds trajectory ids (else env indices).
         time: (N,) the step's time index within the batch, to order episodes that end in one batch.
-        fresh: (N,) the step starts a new episode (``step_count == 0``), when the batch says so.
+        fresh: (N,) the step starts a new episode (``step_count == 0`` from TorchRL's ``StepCounter``,
+            or ``is_init`` from its ``InitTracker``), when the batch says so.
     """
 
     reward: NDArray[np.float64]
@@ -118,6 +119,9 @@ def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
         batch without trajectory ids as one env's consecutive steps. With ``("collector",
         "traj_ids")`` the ids say which steps belong together, whatever the layout; steps of one
         trajectory must come in time order along the flattened batch (as collectors write them).
+        A step whose ``step_count`` is 0 or whose ``is_init`` is set starts a new episode: the env
+        says it was reset, so a running episode before it was abandoned. Trajectory ids alone cannot
+        say it (a new collector numbers its trajectories from 0 again).
         Success is the flag of the success key on a step that terminates the episode (termination
         wins when a step is both terminated and truncated, as :func:`r2wrap.episodes.episode_end`
         says); a step that is only truncated is never a success, whatever the flag says.
@@ -154,7 +158,11 @@ def read_steps(td: TensorDictBase, success_key: Any | None = None) -> Steps:
             f"a batch with {len(shape)} dims ({list(shape)}) needs {TRAJ_KEY!r} to tell its trajectories apart; "
             "pass [T] or [n_envs, T], or collector output"
         )
-    fresh = _flat(td, "step_count", np.int64) == 0 if "step_count" in keys else None
+    # A reset the env itself reports: StepCounter's step_count back to 0, InitTracker's is_init.
+    marks = [_flat(td, "step_count", np.int64) == 0] if "step_count" in keys else []
+    if "is_init" in keys:
+        marks.append(_flat(td, "is_init", bool))
+    fresh = np.logical_or.reduce(marks) if marks else None
     return Steps(reward, term, trunc, flag, stream, by_traj, time, fresh)
 
 

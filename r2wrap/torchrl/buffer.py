@@ -85,9 +85,12 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         adds the schedule's value *at sample time*, so the decay reaches every stored transition
         with no rewrite. Failed, truncated and running episodes are untouched; steps the ring storage
         overwrote before their episode ended are skipped, never mislabelled; a trajectory that stops
-        without a done (a new collector, a ``step_count`` back to 0) is ``EpisodeEnd.ABANDONED``:
-        never relabelled, not counted in ζ (each row keeps its own next observation, so a TD target
-        bootstraps there as at a time limit).
+        without a done is ``EpisodeEnd.ABANDONED``: never relabelled, not counted in ζ (each row
+        keeps its own next observation, so a TD target bootstraps there as at a time limit). The
+        buffer knows of it where it is told: a ``step_count`` back to 0 or an ``is_init`` in the
+        batch (the env reports its reset), or :meth:`abandon_running_episodes`, which you call when
+        you build a collector anew (its trajectory ids restart at 0, so without a step count its
+        first trajectory would continue the running one).
         The buffer owns the one :class:`~r2wrap.BonusSchedule`: ζ counts every env's finished
         episodes (truncations as failures), in the order they end.
 
@@ -178,7 +181,9 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
         self._last_seen: dict[tuple[str, int], int] = {}
         self.relabelled_episodes = 0  # episodes that ended in success (their stored steps marked)
         self.finished_episodes = 0  # episodes ζ recorded: successes, failures, time-limit cuts
-        self.abandoned_episodes = 0  # trajectories that stopped without a done (seen by step_count)
+        # Trajectories that stopped without a done: a reset the batch reported (step_count 0, is_init)
+        # or abandon_running_episodes().
+        self.abandoned_episodes = 0
 
     # -- writing online data -------------------------------------------------------------------
     def add(self, data: TensorDictBase) -> int:  # type: ignore[override]
@@ -284,15 +289,33 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
             self._tails.pop(k, None)
             self._last_seen.pop(k, None)
 
-    def abandon_running_episodes(self) -> None:
-        """Forget every running episode: they will never be relabelled (call it when you reset the envs).
+    def abandon_running_episodes(self) -> int:
+        """End every running episode as ``EpisodeEnd.ABANDONED``; return how many there were.
 
         Note:
-            A collector built anew resets its envs without a done; with trajectory ids or a
-            ``step_count`` in the batch this is detected, without either call this first.
+            Call it where your loop resets the envs mid-episode: before the first ``extend`` from a
+            collector built anew (it resets its envs without a done and numbers its trajectories from
+            0 again, so its first trajectories would otherwise continue the running ones), after a
+            collector's ``reset()``, after ``load_state_dict`` in a run whose envs start afresh. The
+            abandoned episodes are never relabelled, ζ does not record them, and
+            ``abandoned_episodes`` counts them. A batch that says the env was reset —
+            ``step_count`` 0 (TorchRL's ``StepCounter``, which :func:`r2wrap.torchrl.wrap_env` adds)
+            or ``is_init`` (its ``InitTracker``) on a trajectory's step — is read the same way
+            without this call; trajectory ids alone cannot tell a restart from a continuation.
+
+        Example:
+            >>> from tensordict import TensorDict
+            >>> rb = R2ReplayBuffer(capacity=10, horizon=2, gamma=0.95, bonus=5.0)
+            >>> z = torch.zeros(2, 1, dtype=torch.bool)
+            >>> _ = rb.extend(TensorDict({"next": {"reward": torch.zeros(2, 1), "done": z, "is_success": z}}, [2]))
+            >>> rb.abandon_running_episodes(), rb.abandoned_episodes, rb.abandon_running_episodes()
+            (1, 1, 0)
         """
+        running = sum(1 for tail in self._tails.values() if tail)
+        self.abandoned_episodes += running
         self._tails.clear()
         self._last_seen.clear()
+        return running
 
     def empty(self, empty_write_count: bool = True) -> None:
         """Empty the online storage and its bookkeeping (demonstrations and the schedule stay)."""

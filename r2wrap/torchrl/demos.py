@@ -9,7 +9,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import TensorDictReplayBuffer
 
-from r2wrap.bound import check_bonus, max_bonus, validate_gamma, validate_horizon
+from r2wrap.bound import check_bonus, max_bonus, validate_gamma, validate_horizon, validate_success_reward
+from r2wrap.episodes import EpisodeEnd, episode_ends, last_step_flags
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.relabel import Mode, bonus_mask, validate_mode
 from r2wrap.torchrl._batch import validate_key
@@ -17,6 +18,8 @@ from r2wrap.torchrl.buffer import DEMO_KEY, STEPS_KEY, R2ReplayBuffer
 from r2wrap.transitions import Transitions
 
 __all__ = ["add_demonstrations", "as_transitions", "demo_tensordict"]
+
+DEFAULT_SUCCESS_REWARD = 100.0
 
 
 def as_transitions(demos: Any, horizon: int, gamma: float | None) -> Transitions:
@@ -28,15 +31,18 @@ def as_transitions(demos: Any, horizon: int, gamma: float | None) -> Transitions
     return to_transitions(demos, horizon=horizon, bonus=0.0, gamma=gamma)
 
 
-def _steps_to_success(t: Transitions, horizon: int, relabel: bool) -> np.ndarray:
+def _ends(t: Transitions) -> list[EpisodeEnd]:
+    # The one reading of a recorded episode's end, shared with the SB3 loader and to_transitions.
+    return episode_ends(t.lengths, t.terminations, t.truncations, t.success)
+
+
+def _steps_to_success(t: Transitions, ends: list[EpisodeEnd], horizon: int, relabel: bool) -> np.ndarray:
     """Per transition: the distance to its episode's success step on its final L+1 steps, else -1."""
     steps = np.asarray(t.steps_to_end, dtype=np.int64)
     if not relabel:
         return np.full(steps.shape, -1, dtype=np.int64)
     lengths = t.lengths
-    ends = np.cumsum(lengths) - 1
-    # Only a terminated episode can be a success (a time-limit cut never is, whatever its flag says).
-    success = np.asarray(t.success, dtype=bool)[ends] & np.asarray(t.terminations, dtype=bool)[ends]
+    success = np.array([end.success for end in ends], dtype=bool)  # a time-limit cut never is one
     mask = bonus_mask(lengths, success, horizon)
     final = (steps == 0) & np.repeat(success, lengths)
     return np.where(mask | final, steps, -1)
@@ -57,7 +63,12 @@ def demo_tensordict(
         Keys as a collector writes them (TorchRL's TED layout): ``observation``, ``action``,
         ``("next", "observation" | "reward" | "done" | "terminated" | "truncated" | "is_success")``
         (the flags ``[N, 1]``), plus ``("r2", "steps_to_end")`` (the distance to the success step on
-        a successful episode's final L+1 transitions, else -1) and ``("r2", "is_demo")``.
+        a successful episode's final L+1 transitions, else -1) and ``("r2", "is_demo")``. How each
+        episode ended is :func:`r2wrap.episodes.episode_ends` of its last step, as for every dataset
+        reader: a time-limit cut is never a success, and a last step with neither flag is written
+        as ``truncated`` (a cut to bootstrap through). Actions stay in env units, as a TorchRL
+        collector stores them (an actor with ``TanhNormal(low=, high=)`` from the action spec
+        outputs env units too).
 
     Example:
         >>> ends = np.array([2, 1, 0])
@@ -70,11 +81,14 @@ def demo_tensordict(
     n = len(demos)
     obs_dtype, act_dtype = dtypes
     raw = torch.as_tensor(np.asarray(demos.unlabelled_rewards, dtype=np.float32)).reshape(n, 1)
-    term = torch.as_tensor(np.asarray(demos.terminations, dtype=bool)).reshape(n, 1)
-    trunc = torch.as_tensor(np.asarray(demos.truncations, dtype=bool)).reshape(n, 1) & ~term
-    steps = torch.as_tensor(_steps_to_success(demos, horizon, relabel)).reshape(n, 1)
+    ends = _ends(demos)
+    terminal, cut = last_step_flags(demos.lengths, ends, demos.terminations, demos.truncations)
+    term = torch.as_tensor(terminal).reshape(n, 1)
+    trunc = torch.as_tensor(cut).reshape(n, 1)
+    steps = torch.as_tensor(_steps_to_success(demos, ends, horizon, relabel)).reshape(n, 1)
     final = np.asarray(demos.steps_to_end) == 0
-    success = term & torch.as_tensor(final & np.asarray(demos.success, dtype=bool)).reshape(n, 1)
+    won = np.repeat([end.success for end in ends], demos.lengths).astype(bool)
+    success = torch.as_tensor(final & won).reshape(n, 1)
     false = torch.zeros(n, 1, dtype=torch.bool)
     td = TensorDict(
         {
@@ -160,7 +174,9 @@ def add_demonstrations(
         their bonus is the buffer's schedule value at sample time, as for online episodes (pass no
         ``bonus``); each batch then mixes ``demo_fraction`` of demo rows. Into any other
         ``TensorDictReplayBuffer`` they are written once with b fixed (default: the largest eq. (1)
-        allows for R, L and ``gamma``) and age out with the ring storage like any row. Each
+        allows for R, L and ``gamma``, R being ``success_reward``, else the dataset's metadata
+        ``success_reward``, else 100) and age out with the ring storage like any row; an R² buffer's
+        own R must agree with both. Each
         successful episode's final transition keeps R and its L non-final transitions before it get
         the bonus; failed and truncated episodes keep their rewards. The writes are vectorized (one
         tensordict for the whole dataset). Shapes are checked against ``env`` (when given) and
@@ -187,7 +203,8 @@ def add_demonstrations(
         gamma: the learner's discount; required for a plain buffer (the bound), checked against an
             R² buffer's.
         bonus: b for a plain buffer (default: the bound of eq. (1)).
-        success_reward: R for a plain buffer (default: the dataset's, else 100).
+        success_reward: R for a plain buffer (default: the dataset's metadata ``success_reward``, else
+            100); checked against an R² buffer's, as the dataset's is.
         relabel: False writes the rewards as they are, with no bonus (SAC-Demo).
         mode: "add" or "replace" (a plain buffer; an R² buffer uses its own).
         env: a TorchRL env whose observation and action specs the demos must match.
@@ -196,7 +213,8 @@ def add_demonstrations(
 
     Raises:
         SpaceMismatchError: observation or action shapes differ from the env's or the buffer's (both named).
-        InvalidParameterError: a bad buffer, L, γ, b or mode, a γ or L that differs from the R² buffer's,
+        InvalidParameterError: a bad buffer, L, γ, b or mode, a γ, L or R (given or the dataset's) that
+            differs from the R² buffer's,
             a ``bonus`` for an R² buffer, non-finite rewards, more demos than a plain buffer holds;
             nothing is written.
         BonusAboveBoundError: ``bonus`` above eq. (1).
@@ -206,11 +224,13 @@ def add_demonstrations(
             "`rb` should be a TorchRL TensorDictReplayBuffer (r2wrap.torchrl.R2ReplayBuffer). "
             f"Received {type(rb).__name__}"
         )
+    declared = _declared_success_reward(dataset)
     obs_key, act_key = validate_key("observation_key", observation_key), validate_key("action_key", action_key)
     is_r2 = isinstance(rb, R2ReplayBuffer)
     if is_r2:
         L = _same("horizon", horizon, rb.horizon)
         _same("gamma", gamma, rb.gamma)
+        _same_reward(success_reward, declared, rb.success_reward)
         if bonus is not None:
             raise InvalidParameterError(
                 f"`bonus` is the R2ReplayBuffer's schedule's; set it there, not here. Received bonus={bonus!r}"
@@ -251,7 +271,11 @@ def add_demonstrations(
         )
     b = 0.0
     if relabel:
-        r = 100.0 if success_reward is None else success_reward
+        r = validate_success_reward(
+            success_reward
+            if success_reward is not None
+            else (declared if declared is not None else DEFAULT_SUCCESS_REWARD)
+        )
         b = max_bonus(r, L, g) if bonus is None else check_bonus(bonus, r, L, g, allow_above_bound=allow_above_bound)
     steps = td.get(STEPS_KEY)
     on = (steps >= 1) & (steps <= L)
@@ -260,6 +284,24 @@ def add_demonstrations(
     td.set(("r2", "raw_reward"), reward)
     rb.extend(td)
     return len(t)
+
+
+def _declared_success_reward(dataset: Any) -> float | None:
+    if isinstance(dataset, Transitions):
+        return None
+    from r2wrap.datasets.convert import dataset_success_reward
+
+    return dataset_success_reward(dataset)
+
+
+def _same_reward(given: float | None, declared: float | None, own: float) -> None:
+    for what, value in (("`success_reward`", given), ("the dataset's success_reward", declared)):
+        if value is not None and float(value) != float(own):
+            raise InvalidParameterError(
+                f"{what} is {value:g} but the R2ReplayBuffer's success_reward is {own:g}: its bonus bound is for "
+                f"R = {own:g}. Build the buffer with the dataset's R (R2ReplayBuffer(success_reward=...)); "
+                "nothing was written"
+            )
 
 
 def _same(name: str, given: Any, own: Any) -> Any:
