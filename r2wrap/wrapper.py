@@ -191,8 +191,13 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
             )
         # env.spec records every argument, so gym.make(env.spec) rebuilds the same env: success_fn by
         # its import path, and in place of what no spec can carry (a lambda, a learner's live schedule)
-        # a marker that makes the rebuild fail by name.
-        recorded: dict[str, Any] = {"success_fn": _recorded_success_fn(success_fn)}
+        # a marker that makes the rebuild fail by name. The three are recorded only when given, so the
+        # spec of an env without them (a shipped dataset's env_spec) is what it always was.
+        recorded: dict[str, Any] = {}
+        if success_fn is not None:
+            recorded["success_fn"] = _recorded_success_fn(success_fn)
+        if allow_above_bound is not False:
+            recorded["allow_above_bound"] = allow_above_bound
         if schedule is not PRIVATE:
             recorded["schedule"] = (
                 f"{_NOT_RECORDED}a learner's schedule is live state the spec cannot carry> (gym.make(env.spec) "
@@ -209,7 +214,6 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
             bonus=bonus,
             gamma=gamma,
             mode=mode,
-            allow_above_bound=allow_above_bound,
             **recorded,
         )
         gym.Wrapper.__init__(self, env)

@@ -116,3 +116,18 @@ def test_allow_above_bound_bad_value_or_beside_a_schedule_is_refused() -> None:
         RewardRelabelWrapper(TaggedEnv(), allow_above_bound="yes")  # type: ignore[arg-type]
     with pytest.raises(InvalidParameterError, match=r"either `schedule` or `bonus`/schedule options"):
         RewardRelabelWrapper(TaggedEnv(), schedule=BonusSchedule(5.0), allow_above_bound=True)
+
+
+def test_spec_of_an_env_without_the_new_arguments_is_unchanged(env_id: str) -> None:
+    # a shipped dataset's env_spec was written without them; a rebuild compares equal to it
+    env = RewardRelabelWrapper(gym.make(env_id), bonus=1.0)
+    assert set(env.spec.additional_wrappers[-1].kwargs) == {
+        "success_reward",
+        "terminate_on_success",
+        "success_key",
+        "keep_env_reward",
+        "horizon",
+        "bonus",
+        "gamma",
+        "mode",
+    }
