@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 DEMO_STAMP := $(VENV)/.installed-demo
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test lint demo bench dist check-install clean
+.PHONY: venv test lint demo bench dist check-install docs clean
 
 # The CPU build of torch lies on disk: install it first so nothing pulls a CUDA build.
 define venv_with_torch
@@ -53,6 +53,10 @@ dist: $(STAMP)
 # Builds the wheels, installs them into a fresh virtualenv and runs a user's first steps outside the clone.
 check-install: $(STAMP)
 	$(PY) -m pytest tests/test_installed_package.py -m slow -q -p no:cacheprovider
+
+# The Sphinx site (furo, MyST): warnings are errors, every cross-reference must resolve.
+docs: $(STAMP)
+	$(VENV)/bin/sphinx-build -W --keep-going -n -b html docs docs/_build/html
 
 clean:
 	rm -rf $(VENV) dist
