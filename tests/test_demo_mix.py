@@ -52,7 +52,8 @@ def _demo_flags(batch: object) -> np.ndarray:
 @pytest.mark.parametrize("cls", [DemoMixReplayBuffer, R2DemoMixReplayBuffer, DemoMixNStepReplayBuffer])
 @pytest.mark.parametrize(("batch_size", "fraction"), [(64, 0.5), (10, 0.25), (7, 0.1), (5, 0.5), (9, 1.0), (8, 0.0)])
 def test_exact_demo_share(cls: type, batch_size: int, fraction: float) -> None:
-    buf = cls(50, OBS, ACT, demo_fraction=fraction, demos=toy_demos(3, 4))
+    gamma = {} if cls is DemoMixReplayBuffer else {"gamma": 0.99}
+    buf = cls(50, OBS, ACT, demo_fraction=fraction, demos=toy_demos(3, 4), **gamma)
     _add_online(buf, 30)
     want = round(batch_size * fraction)  # hand: 32, 2 (2.5 -> 2), 1 (0.7), 2 (2.5 -> 2), 9, 0
     assert want == demo_rows(batch_size, fraction)
@@ -308,7 +309,7 @@ def test_off_policy_learners_run_with_the_demo_mix(algo: type) -> None:
 
 def test_a_store_made_after_the_model_discounts_with_the_online_gamma() -> None:
     for cls, kw in ((DemoMixNStepReplayBuffer, {}), (R2DemoMixNStepReplayBuffer, {"horizon": 1})):
-        rb = {"demo_fraction": 1.0, "n_steps": 3, **kw}
+        rb = {"demo_fraction": 1.0, "n_steps": 3, "gamma": 0.5, **kw}
         model = SAC("MlpPolicy", TaggedEnv(), gamma=0.5, policy_kwargs={"net_arch": [8]},
                     replay_buffer_class=cls, replay_buffer_kwargs=rb)  # fmt: skip
         add_demonstrations(model.replay_buffer, toy_demos(2, 3), relabel=False)  # no model on the stack now

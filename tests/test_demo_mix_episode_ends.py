@@ -9,6 +9,7 @@ import pytest
 from stable_baselines3 import SAC
 
 import r2wrap
+from r2wrap.sb3 import EpisodeCutCallback
 from r2wrap.sb3.demo_mix import DemoMixNStepReplayBuffer, DemoMixReplayBuffer
 from r2wrap.testing import TaggedEnv
 
@@ -34,8 +35,8 @@ def _model(buffer_class: Any, **kw: Any) -> SAC:
 def test_second_learn_that_resets_cuts_the_abandoned_episode(buffer_class: Any) -> None:
     kw = {"n_steps": 5, "gamma": GAMMA} if buffer_class is DemoMixNStepReplayBuffer else {}
     model = _model(buffer_class, **kw)
-    model.learn(2)
-    model.learn(4)  # reset_num_timesteps=True: episode 0 is abandoned after 2 steps
+    model.learn(2, callback=EpisodeCutCallback())
+    model.learn(4, callback=EpisodeCutCallback())  # resets the envs: episode 0 is abandoned after 2 steps
     buf = model.replay_buffer
     np.testing.assert_array_equal(buf.observations[:6, 0, 1], [0, 0, 1, 1, 1, 1])  # episode tags
     assert buf.dones[1, 0] == 1 and buf.timeouts[1, 0] == 1  # the abandoned end reads as a timeout
@@ -48,6 +49,6 @@ def test_second_learn_that_resets_cuts_the_abandoned_episode(buffer_class: Any) 
 
 def test_learn_that_continues_keeps_the_episode() -> None:
     model = _model(DemoMixReplayBuffer)
-    model.learn(2)
-    model.learn(4, reset_num_timesteps=False)
+    model.learn(2, callback=EpisodeCutCallback())
+    model.learn(4, reset_num_timesteps=False, callback=EpisodeCutCallback())
     assert model.replay_buffer.timeouts[:6, 0].sum() == 0

@@ -17,12 +17,17 @@ from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 import r2wrap
 from r2wrap.baselines._buffers import NStepPairReplayBuffer, R2ReturnReplayBuffer, ReturnReplayBuffer
 from r2wrap.episodes import EpisodeEnd, EpisodeRelabeler, episode_end
-from r2wrap.sb3 import R2Callback, R2NStepReplayBuffer, R2ReplayBuffer
+from r2wrap.sb3 import EpisodeCutCallback, R2Callback, R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.sb3.boundaries import abandon_episodes
 from r2wrap.testing import TaggedEnv, assert_relabelled
 
 GAMMA = 0.9
-R2_KW: dict[str, Any] = {"horizon": 5, "bonus": 10.0, "schedule_kwargs": {"adaptive": False, "decay": False}}
+R2_KW: dict[str, Any] = {
+    "horizon": 5,
+    "bonus": 10.0,
+    "gamma": GAMMA,
+    "schedule_kwargs": {"adaptive": False, "decay": False},
+}
 
 
 def sac(env: Any, buffer_class: Any = None, **rb_kwargs: Any) -> SAC:
@@ -59,8 +64,8 @@ def test_episode_end_table() -> None:
 def test_r2_buffer_second_learn_that_resets_cuts_the_abandoned_episode(buffer_class: Any) -> None:
     env = tagged()
     model = sac(env, buffer_class, **R2_KW, **({"n_steps": 3} if buffer_class is R2NStepReplayBuffer else {}))
-    model.learn(2)
-    model.learn(4)  # reset_num_timesteps=True: the envs are reset, episode 0 is abandoned after 2 steps
+    model.learn(2, callback=EpisodeCutCallback())
+    model.learn(4, callback=EpisodeCutCallback())  # resets the envs: episode 0 is abandoned after 2 steps
     buf = model.replay_buffer
     np.testing.assert_array_equal(buf.observations[:6, 0, 1], [0, 0, 1, 1, 1, 1])  # episode tags
     np.testing.assert_array_equal(buf.rewards[:6, 0], [0, 0, 10, 10, 10, 100])  # was [10]*5 + [100]
@@ -73,8 +78,8 @@ def test_r2_buffer_second_learn_that_resets_cuts_the_abandoned_episode(buffer_cl
 def test_r2_buffer_learn_that_continues_keeps_the_episode() -> None:
     env = tagged()
     model = sac(env, R2ReplayBuffer, **R2_KW)
-    model.learn(2)
-    model.learn(4, reset_num_timesteps=False)
+    model.learn(2, callback=EpisodeCutCallback())
+    model.learn(4, reset_num_timesteps=False, callback=EpisodeCutCallback())
     buf = model.replay_buffer
     np.testing.assert_array_equal(buf.rewards[:6, 0], [10, 10, 10, 100, 0, 0])
     assert buf.timeouts[:6, 0].sum() == 0
@@ -84,8 +89,8 @@ def test_r2_buffer_learn_that_continues_keeps_the_episode() -> None:
 def test_sail_returns_stop_at_the_abandoned_episode() -> None:
     env = tagged()
     model = sac(env, ReturnReplayBuffer, gamma=GAMMA)
-    model.learn(2)
-    model.learn(4)
+    model.learn(2, callback=EpisodeCutCallback())
+    model.learn(4, callback=EpisodeCutCallback())
     buf = model.replay_buffer
     # the abandoned rows' return is that of their own steps (0), not the next episode's 100·γ^k
     np.testing.assert_allclose(buf.returns_base[:6, 0], [0, 0, 100 * GAMMA**3, 100 * GAMMA**2, 100 * GAMMA, 100])
@@ -94,8 +99,8 @@ def test_sail_returns_stop_at_the_abandoned_episode() -> None:
 def test_sacfd_nstep_sum_stops_at_the_abandoned_episode() -> None:
     env = tagged()
     model = sac(env, NStepPairReplayBuffer, n_steps=5, gamma=GAMMA)
-    model.learn(2)
-    model.learn(4)
+    model.learn(2, callback=EpisodeCutCallback())
+    model.learn(4, callback=EpisodeCutCallback())
     buf = model.replay_buffer
     assert buf.timeouts[1, 0] == 1
     s = buf._get_samples(np.array([0]))
@@ -189,7 +194,7 @@ def test_r2_buffer_truncated_success_gets_no_bonus() -> None:
     import gymnasium as gym
 
     space = gym.spaces.Box(-1, 1, (1,))
-    buf = R2ReplayBuffer(10, space, space, gamma=GAMMA, **R2_KW)
+    buf = R2ReplayBuffer(10, space, space, **R2_KW)
     z = np.zeros((1, 1))
     for t in range(3):
         last = t == 2

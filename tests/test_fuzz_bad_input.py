@@ -100,7 +100,7 @@ def minari_like_episode(last_reward: float) -> Any:
     )
 
 
-def sac(success_at: int = 2, replay_buffer_class: Any = None, **kwargs: Any) -> SAC:
+def sac(success_at: int = 2, replay_buffer_class: Any = None, replay_buffer_kwargs: Any = None, **kwargs: Any) -> SAC:
     venv = make_tagged_vec_env(1, success_at=success_at, max_episode_steps=3, **kwargs)
     return SAC(
         "MlpPolicy",
@@ -109,6 +109,7 @@ def sac(success_at: int = 2, replay_buffer_class: Any = None, **kwargs: Any) -> 
         buffer_size=16,
         policy_kwargs={"net_arch": [4]},
         replay_buffer_class=replay_buffer_class,
+        replay_buffer_kwargs=replay_buffer_kwargs,
     )
 
 
@@ -304,7 +305,7 @@ CASES: list[Bad] = [
         lambda: PPO("MlpPolicy", make_tagged_vec_env(1), n_steps=8, batch_size=8, policy_kwargs={"net_arch": [4]})),
     Bad("bonus applied twice", "R2Callback + R2ReplayBuffer", IPE, ("R2ReplayBuffer", "not both"),
         lambda model: learn(model, R2Callback()),
-        lambda: sac(replay_buffer_class=R2ReplayBuffer)),
+        lambda: sac(replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs={"gamma": 0.99})),
     # -- other arguments out of range -----------------------------------------------------------------
     Bad("unknown mode", "relabel_rewards", IPE, ("`mode`", "Received 'mul'"),
         lambda _: relabel_rewards([0.0, 100.0], True, 1, 1.0, mode="mul")),  # type: ignore[arg-type]

@@ -17,7 +17,7 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3 import SAC
 
-from r2wrap.sb3 import R2Callback, R2DictReplayBuffer, R2NStepReplayBuffer, R2ReplayBuffer
+from r2wrap.sb3 import EpisodeCutCallback, R2Callback, R2DictReplayBuffer, R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.testing import assert_relabelled, make_tagged_vec_env, reference_bonuses
 
 FUZZ = settings(
@@ -154,7 +154,7 @@ def test_r2_replay_buffer_against_reference(
 ) -> None:
     key = "observation" if dict_obs else None
     venv = make_tagged_vec_env(len(env_patterns), patterns=env_patterns, max_episode_steps=limit, observation_key=key)
-    bonus = frac * discounted_bound(horizon, GAMMA)  # the buffer takes the model's gamma
+    bonus = frac * discounted_bound(horizon, GAMMA)
     model = sac(
         venv,
         rows,
@@ -162,13 +162,15 @@ def test_r2_replay_buffer_against_reference(
         replay_buffer_class=R2DictReplayBuffer if dict_obs else (R2NStepReplayBuffer if n_step else R2ReplayBuffer),
         replay_buffer_kwargs={
             **({"n_steps": 3} if n_step and not dict_obs else {}),
+            "gamma": GAMMA,
             "horizon": horizon,
             "bonus": bonus,
             "mode": mode,
             "schedule_kwargs": {"adaptive": adaptive, "window": window, **options(decay)},
         },
     )
-    reset_at = run_in_chunks(model, venv, n_steps, resets)
+    # the callback cuts the episodes each learn() that resets abandons (the buffer cannot see learn())
+    reset_at = run_in_chunks(model, venv, n_steps, resets, callback=EpisodeCutCallback())
     # The buffer applies the schedule's current value to every stored bonus transition.
     _, now = reference_bonuses(
         venv, n_steps, bonus=bonus, window=window, adaptive=adaptive, resets=reset_at, **options(decay)

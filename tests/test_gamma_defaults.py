@@ -10,8 +10,15 @@ import pytest
 from stable_baselines3 import SAC
 
 import r2wrap
-from r2wrap.errors import InvalidParameterError, UndiscountedBoundWarning
-from r2wrap.sb3 import R2NStepReplayBuffer, R2ReplayBuffer, add_demonstrations
+from r2wrap.errors import UndiscountedBoundWarning
+from r2wrap.sb3 import (
+    EpisodeCutCallback,
+    GammaMismatchError,
+    MissingGammaError,
+    R2NStepReplayBuffer,
+    R2ReplayBuffer,
+    add_demonstrations,
+)
 from r2wrap.testing.envs import TaggedEnv
 
 OBS = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
@@ -34,30 +41,37 @@ def sac(model_gamma: float, buffer_class: type, **rb_kwargs: object) -> SAC:
 
 
 @pytest.mark.parametrize("gamma", [0.99, 0.95])
-def test_r2_buffer_built_by_sb3_takes_the_models_gamma(gamma: float) -> None:
+def test_r2_buffer_built_by_sb3_takes_the_gamma_handed_over(gamma: float) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", UndiscountedBoundWarning)
-        model = sac(gamma, R2ReplayBuffer)
+        model = sac(gamma, R2ReplayBuffer, gamma=gamma)
     assert model.replay_buffer.schedule.bonus == pytest.approx(r2wrap.max_bonus(100.0, 5, gamma))
     assert model.replay_buffer.schedule.bonus < 20.0
 
 
+def test_r2_buffer_built_by_sb3_without_gamma_is_refused_with_the_kwargs_to_write() -> None:
+    with pytest.raises(MissingGammaError, match=r"replay_buffer_kwargs=dict\(horizon=5, gamma="):
+        sac(0.95, R2ReplayBuffer)
+
+
 def test_r2_nstep_buffer_discounts_with_the_models_gamma() -> None:
-    model = sac(0.95, R2NStepReplayBuffer, n_steps=3)
+    model = sac(0.95, R2NStepReplayBuffer, n_steps=3, gamma=0.95)
     buf = model.replay_buffer
     assert buf.gamma == 0.95  # not SB3's n-step default 0.99
     assert buf.schedule.bonus == pytest.approx(r2wrap.max_bonus(100.0, 5, 0.95))
+    with pytest.raises(MissingGammaError, match="n-step discount"):
+        sac(0.95, R2NStepReplayBuffer, n_steps=3, bonus=1.0)  # an explicit bonus leaves the discount unknown
 
 
 def test_r2_buffer_gamma_other_than_the_models_is_refused() -> None:
-    with pytest.raises(InvalidParameterError, match=r"`gamma`.*0\.99.*model.*0\.95"):
-        sac(0.95, R2ReplayBuffer, **{"gamma": 0.99})
+    model = sac(0.95, R2ReplayBuffer, **{"gamma": 0.99})
+    with pytest.raises(GammaMismatchError, match=r"gamma=0\.99.*model's gamma is 0\.95.*gamma=0\.95"):
+        model.learn(1, callback=EpisodeCutCallback())
 
 
-def test_r2_buffer_built_by_hand_without_gamma_warns() -> None:
-    with pytest.warns(UndiscountedBoundWarning, match=r"undiscounted bound R/L = 20"):
-        buf = R2ReplayBuffer(10, OBS, ACT, horizon=5)
-    assert buf.schedule.bonus == 20.0
+def test_r2_buffer_built_by_hand_without_gamma_is_refused() -> None:
+    with pytest.raises(MissingGammaError, match=r"R2ReplayBuffer needs `gamma`"):
+        R2ReplayBuffer(10, OBS, ACT, horizon=5)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UndiscountedBoundWarning)
         assert R2ReplayBuffer(10, OBS, ACT, horizon=5, gamma=0.95).schedule.bonus == pytest.approx(17.1, abs=0.01)

@@ -65,7 +65,13 @@ def test_decay_reaches_stored_transitions() -> None:
 
 
 def test_sample_is_sb3s_own() -> None:
-    model = SAC("MlpPolicy", tagged_vec_env(2), replay_buffer_class=R2ReplayBuffer, **small())
+    model = SAC(
+        "MlpPolicy",
+        tagged_vec_env(2),
+        replay_buffer_class=R2ReplayBuffer,
+        replay_buffer_kwargs={"gamma": 0.99},
+        **small(),
+    )
     model.learn(40)
     np.random.seed(3)
     batch = model.replay_buffer.sample(16)
@@ -106,11 +112,12 @@ def test_nstep_sums_the_bonus_as_a_reward() -> None:
 
 
 def test_save_and_load_replay_buffer_keep_metadata(tmp_path: Path) -> None:
-    model = SAC("MlpPolicy", tagged_vec_env(2), replay_buffer_class=R2ReplayBuffer, **small())
+    rb = {"gamma": 0.99}
+    model = SAC("MlpPolicy", tagged_vec_env(2), replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=rb, **small())
     model.learn(40)
     buf = model.replay_buffer
     model.save_replay_buffer(tmp_path / "rb.pkl")
-    model2 = SAC("MlpPolicy", tagged_vec_env(2), replay_buffer_class=R2ReplayBuffer, **small())
+    model2 = SAC("MlpPolicy", tagged_vec_env(2), replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=rb, **small())
     model2.load_replay_buffer(tmp_path / "rb.pkl")
     buf2 = model2.replay_buffer
     assert isinstance(buf2, R2ReplayBuffer)

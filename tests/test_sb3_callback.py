@@ -199,7 +199,8 @@ def test_on_policy_algorithm_is_refused() -> None:
 
 
 def test_callback_with_r2_buffer_is_refused() -> None:
-    model = SAC("MlpPolicy", tagged_vec_env(1), replay_buffer_class=R2ReplayBuffer, **small())
+    rb = {"gamma": 0.99}
+    model = SAC("MlpPolicy", tagged_vec_env(1), replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=rb, **small())
     with pytest.raises(InvalidParameterError, match="use either it or R2Callback"):
         model.learn(4, callback=R2Callback())
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer, ReplayBuffer
 
-from r2wrap.bound import validate_horizon
+from r2wrap.bound import validate_horizon, validate_success_reward
 from r2wrap.episodes import EpisodeEnd, make_schedule
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
@@ -69,6 +69,8 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         schedule_kwargs: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
+        horizon, mode = validate_horizon(horizon), validate_mode(mode)  # named before a missing gamma is
+        success_reward = validate_success_reward(success_reward)
         nstep = isinstance(self, NStepReplayBuffer)
         if gamma is not None or nstep or (bonus is None and schedule is None):
             why = "its n-step discount" if nstep else "the default bonus of eq. (1) (or pass `bonus=`)"
@@ -79,9 +81,7 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         super().__init__(*args, **kwargs)
         self.bound_gamma = gamma
         self.allow_above_bound = bool((schedule_kwargs or {}).get("allow_above_bound", False))
-        self.horizon = validate_horizon(horizon)
-        self.mode = validate_mode(mode)
-        self.success_reward = float(success_reward)
+        self.horizon, self.mode, self.success_reward = horizon, mode, success_reward
         self.schedule = make_schedule(
             schedule, bonus, self.horizon, success_reward, gamma, owner=type(self).__name__, **(schedule_kwargs or {})
         )

@@ -64,6 +64,8 @@ class _Rows:
     success: NDArray[np.bool_] | None = None
     stored_steps_to_end_unknown: int | None = None  # the value a buffer uses for "not known yet"
     cuts: NDArray[np.bool_] | None = None  # an SB3 buffer's dones & timeouts: the row is a time-limit cut
+    ends: NDArray[np.bool_] | None = None  # an SB3 buffer's dones: the row ends its episode (or is cut)
+    timeouts_handled: bool = True  # False: the buffer reads a time limit as terminal (dones=1 alone)
 
 
 def _tags(obs: Any, name: str) -> NDArray[np.int64]:
@@ -147,9 +149,11 @@ def _from_sb3_buffer(buffer: Any, obs_key: str | None) -> _Rows:
     where = [f"buffer[{i // n_envs}, env {i % n_envs}]" for i in range(size * n_envs)]
     ste = getattr(buffer, "steps_to_end", None)
     rows = _Rows(tags, rewards, where)
-    if getattr(buffer, "handle_timeout_termination", True):
-        dones = np.asarray(buffer.dones[:size], dtype=bool).reshape(-1)
-        rows.cuts = dones & np.asarray(buffer.timeouts[:size], dtype=bool).reshape(-1)
+    dones = np.asarray(buffer.dones[:size], dtype=bool).reshape(-1)
+    rows.ends = dones
+    rows.timeouts_handled = bool(getattr(buffer, "handle_timeout_termination", True))
+    # with handle_timeout_termination=False a cut is dones=1 alone in a plain SB3 buffer, either form in r2wrap's
+    rows.cuts = dones & (np.asarray(buffer.timeouts[:size], dtype=bool).reshape(-1) | (not rows.timeouts_handled))
     if ste is not None:
         rows.steps_to_end = np.asarray(ste[:size], dtype=np.int64).reshape(-1)
         rows.stored_steps_to_end_unknown = -1
@@ -177,6 +181,16 @@ def _from_torchrl_buffer(buffer: Any, obs_key: str | None) -> _Rows:
         rewards = stored.get(("next", "reward")).reshape(-1).cpu().numpy()
     tags = _tags(obs, f"storage[{key!r}]")
     return _Rows(tags, np.asarray(rewards, dtype=np.float64).reshape(-1), [f"storage[{i}]" for i in range(len(tags))])
+
+
+def _truth_envs(env: Any) -> dict[int, Any]:
+    """The TaggedEnvs behind ``env``; a vector env whose sub-envs run elsewhere (SubprocVecEnv) sends copies."""
+    inner = env
+    while hasattr(inner, "venv"):  # SB3 VecEnvWrapper
+        inner = inner.venv
+    if not hasattr(inner, "envs") and callable(getattr(inner, "get_attr", None)):
+        return tagged_envs(list(inner.get_attr("unwrapped")))  # a TaggedEnv pickles: its script comes back
+    return tagged_envs(env)
 
 
 def _is_torchrl_buffer(source: Any) -> bool:
@@ -260,7 +274,8 @@ def assert_relabelled(
 
     Note:
         Each transition's observation is a :class:`~r2wrap.testing.envs.TaggedEnv` tag
-        ``[env_id, episode, step]``; ``env`` (the tagged env, a vector env of them, or a sequence)
+        ``[env_id, episode, step]``; ``env`` (the tagged env, a vector env of them — a
+        ``SubprocVecEnv`` too, whose sub-envs are fetched with ``get_attr`` — or a sequence)
         tells each episode's truth: it succeeds at its scripted success step (and ends there, the R²
         form), otherwise it is cut at ``max_episode_steps``. The expected reward is then written by
         a plain loop (:func:`reference_rewards`): an ended successful episode has R on its final
@@ -269,7 +284,9 @@ def assert_relabelled(
         the env's raw rewards. An episode whose final step was never stored while a later episode
         of the same sub-env is stored was abandoned by a reset (a second ``learn()``, a resume): its
         rewards must be raw, and in an SB3 buffer its last stored row must be a cut (``dones=1,
-        timeouts=1``), as must the final row of a truncated episode. With
+        timeouts=1``; ``dones=1`` alone in a buffer with ``handle_timeout_termination=False``), as
+        must the final row of a truncated episode; a row with ``dones=1`` anywhere but an
+        episode's final or last stored step (an episode split in two) is a failure too. With
         ``terminate_on_success=False`` (the wrapper's) every episode runs to the time limit and is
         no success, even when it succeeds on the last step: a truncation is never a success
         (:class:`r2wrap.episodes.EpisodeEnd`). Only what is stored is checked, so steps overwritten in a wrapped
@@ -324,7 +341,7 @@ def assert_relabelled(
         raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
     if not np.isfinite(success_reward):
         raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
-    envs = tagged_envs(env)
+    envs = _truth_envs(env)
     bonus_fn = _bonus_of(bonus)
     rows = _rows(source, obs_key)
     truths: dict[tuple[int, int], EpisodeTruth] = {}
@@ -337,6 +354,9 @@ def assert_relabelled(
         if step >= truth.length:
             raise InvalidParameterError(f"a stored transition has step {step}, past the end of {truth}")
     ended, abandoned = _ended_episodes(rows.tags, truths)
+    last_step: dict[tuple[int, int], int] = {}
+    for env_id, episode, step in rows.tags.tolist():
+        last_step[(env_id, episode)] = max(last_step.get((env_id, episode), -1), step)
     expected_cache: dict[tuple[int, int], list[float]] = {}
     problems: list[str] = []
     wrong_rewards = n_bonus = 0
@@ -363,12 +383,7 @@ def assert_relabelled(
             got = rows.rewards[i]
             problems.append(f"{rows.where[i]} {said}: reward {got:.6g}, expected {expected:.6g}")
         problems += _metadata_problems(rows, i, truth, step, is_ended, int(horizon), is_abandoned)
-        if rows.cuts is not None:
-            must_cut = (is_abandoned and step == abandoned[key]) or (
-                is_ended and not truth.success and step == truth.length - 1 and truth.length == _limit(envs, env_id)
-            )
-            if must_cut and not rows.cuts[i]:
-                problems.append(f"{rows.where[i]} {said}: not stored as a cut (dones=1, timeouts=1)")
+        problems += _end_problems(rows, i, truth, step, said, is_ended, abandoned.get(key), last_step[key], envs)
     if problems:
         shown = "\n  ".join(problems[:_SHOWN])
         more = f"\n  ... and {len(problems) - _SHOWN} more" if len(problems) > _SHOWN else ""
@@ -389,6 +404,32 @@ def assert_relabelled(
 
 def _limit(envs: Mapping[int, Any], env_id: int) -> int:
     return int(envs[env_id].max_episode_steps)
+
+
+def _end_problems(
+    rows: _Rows,
+    i: int,
+    truth: EpisodeTruth,
+    step: int,
+    said: str,
+    ended: bool,
+    abandoned_at: int | None,
+    last_stored: int,
+    envs: Mapping[int, Any],
+) -> list[str]:
+    """An SB3 buffer's episode ends: the cuts that must be there, and no end inside an episode."""
+    if rows.ends is None or rows.cuts is None:
+        return []
+    final = step == truth.length - 1
+    truncated = ended and not truth.success and final and truth.length == _limit(envs, truth.env_id)
+    must_cut = (abandoned_at is not None and step == abandoned_at) or (truncated and rows.timeouts_handled)
+    if must_cut and not rows.cuts[i]:
+        return [f"{rows.where[i]} {said}: not stored as a cut (dones=1, timeouts=1)"]
+    # An end may sit on an episode's final step or on its last stored one (a cut where a reset
+    # abandoned it, or was declared before the next step came); anywhere else it splits one episode.
+    if rows.ends[i] and not final and step != last_stored:
+        return [f"{rows.where[i]} {said}: stored as an episode end (dones=1) in the middle of its episode"]
+    return []
 
 
 def _metadata_problems(
