@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ast
 import builtins
+import hashlib
 import types
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -49,7 +50,11 @@ from r2wrap.sb3.demo_mix import DemoMixNStepReplayBuffer, R2DemoMixNStepReplayBu
 
 UPSTREAM = Path(__file__).parent / "sb3_upstream"
 UPSTREAM_VERSION = (2, 9, 2)
-UPSTREAM_FILES = ("test_buffers.py", "test_n_step_replay.py")
+#: The vendored files and their sha256, as in the sdist (and in ``sb3_upstream/README.md``).
+UPSTREAM_FILES = {
+    "test_buffers.py": "832789cd5d9aab05413e673cd2d7b1c6e3c97be15e4d985d7bf7f6827f086771",
+    "test_n_step_replay.py": "5c8d101afc6f8326740a3f56d87314de857fdf76913e2b756694a71d367c0e24",
+}
 GAMMA = 0.99  # SB3's default γ, of its algorithms and of its NStepReplayBuffer
 
 #: Vendored tests that train models: kept out of the default suite (``-m slow`` runs them).
@@ -191,6 +196,11 @@ def _upstream_rules(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPa
     rule = BY_DESIGN.get(name)
     if family.r2 and rule is not None and rule.applies(params):
         request.applymarker(pytest.mark.xfail(raises=rule.error, strict=True, reason=rule.why))
+
+
+@pytest.mark.parametrize("filename", list(UPSTREAM_FILES))
+def test_vendored_sb3_file_is_unmodified(filename: str) -> None:
+    assert hashlib.sha256((UPSTREAM / filename).read_bytes()).hexdigest() == UPSTREAM_FILES[filename]
 
 
 # -- the differential test ------------------------------------------------------------------------
