@@ -22,6 +22,9 @@ What differs from ``gym.make("Meta-World/MT1", env_name=...)`` and why:
   Here the Gymnasium ``TimeLimit`` of the registration (see :data:`~r2wrap.tasks.EPISODE_LIMITS`)
   owns truncation, and the Sawyer counter is set out of reach.
 - **Actions** are clipped to [-1, 1] (the Sawyer env clips the arm's but not the gripper's).
+- **Copies** (``copy.deepcopy``, ``pickle``, ``SubprocVecEnv``'s ``cloudpickle``) hold the whole
+  simulation and step as the original would: the Sawyer env's own copy keeps only ``qpos`` and
+  ``qvel`` and reloads the XML model (see :mod:`r2wrap.tasks.mujoco_copies`).
 - **Goal-relative features** (``relative_features=True``, off by default): 12 numbers appended to
   Meta-World's 39, the vectors goal − hand, goal − object and object − hand and their lengths (see
   :meth:`MetaWorldTask.extend_observations`). A Meta-World task's success is mostly a distance of a
@@ -42,6 +45,7 @@ from numpy.typing import NDArray
 
 from r2wrap._deps import require
 from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks.mujoco_copies import from_plain_state, plain_state
 from r2wrap.tasks.names import metaworld_name
 
 __all__ = ["MetaWorldTask"]
@@ -224,3 +228,11 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
     def close(self) -> None:
         """Close the Sawyer env (and its renderer)."""
         self.sawyer.close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """This env's attributes, the Sawyer env's whole (its own ``__getstate__`` keeps ``qpos``/``qvel`` only)."""
+        return {**self.__dict__, "sawyer": plain_state(self.sawyer)}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`__getstate__` gave: the copy's simulation is the original's."""
+        self.__dict__.update({**state, "sawyer": from_plain_state(state["sawyer"])})

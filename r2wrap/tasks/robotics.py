@@ -20,6 +20,10 @@
   ``make_env(seed=)`` needs); there is no old-gym ``seed()`` method (Gymnasium's ``check_env`` warns
   about one).
 
+- **Copies** (``copy.deepcopy``, ``pickle``, ``SubprocVecEnv``'s ``cloudpickle``) hold the whole
+  simulation and step as the original would (Fetch's own copy is a new env, never reset; see
+  :mod:`r2wrap.tasks.mujoco_copies`).
+
 Nothing here imports Gymnasium-Robotics or MuJoCo until a :class:`FetchTask` is built.
 """
 
@@ -34,6 +38,7 @@ from numpy.typing import NDArray
 
 from r2wrap.bound import validate_success_reward
 from r2wrap.errors import DependencyNotInstalled, InvalidParameterError
+from r2wrap.tasks.mujoco_copies import from_plain_state, plain_state
 from r2wrap.tasks.names import Suite
 
 __all__ = ["FETCH_TASKS", "ROBOTICS", "FetchTask"]
@@ -175,6 +180,14 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
     def close(self) -> None:
         """Close the MuJoCo renderer."""
         self._env.close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """This env's attributes, Fetch's whole (its own ``__getstate__`` rebuilds a new, never reset env)."""
+        return {**self.__dict__, "_env": plain_state(self._env)}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`__getstate__` gave: the copy's simulation is the original's."""
+        self.__dict__.update({**state, "_env": from_plain_state(state["_env"])})
 
     @staticmethod
     def _copy(obs: Obs) -> Obs:
