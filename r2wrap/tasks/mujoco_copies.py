@@ -32,7 +32,7 @@ class _Module:
         self.name = name
 
 
-def plain_state(env: Any) -> tuple[type, dict[str, Any]]:
+def plain_state(env: Any) -> tuple[type[Any], dict[str, Any]]:
     """The class and the attributes of ``env``, to copy it as a plain object (bypassing its ``__getstate__``).
 
     Example:
@@ -58,7 +58,7 @@ def plain_state(env: Any) -> tuple[type, dict[str, Any]]:
     return type(env), attrs
 
 
-def from_plain_state(state: tuple[type, dict[str, Any]]) -> Any:
+def from_plain_state(state: tuple[type[Any], dict[str, Any]]) -> Any:
     """The object :func:`plain_state` described (its class's ``__init__`` and ``__setstate__`` are not called)."""
     cls, attrs = state
     env = cls.__new__(cls)
