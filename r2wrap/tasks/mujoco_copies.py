@@ -61,7 +61,7 @@ def plain_state(env: Any) -> tuple[type[Any], dict[str, Any]]:
 def from_plain_state(state: tuple[type[Any], dict[str, Any]]) -> Any:
     """The object :func:`plain_state` described (its class's ``__init__`` and ``__setstate__`` are not called)."""
     cls, attrs = state
-    env = cls.__new__(cls)
+    env = object.__new__(cls)  # as pickle does: no __init__ (the attributes follow)
     env.__dict__.update(
         {name: importlib.import_module(v.name) if isinstance(v, _Module) else v for name, v in attrs.items()}
     )
