@@ -124,6 +124,12 @@ def register_tasks() -> None:
 
     The entry points are strings, so ``env.spec.to_json()`` works and Minari can record the env and
     rebuild it with ``recover_environment()`` (``Meta-World/MT1``'s entry point is a lambda).
+
+    Note:
+        A process started by ``spawn`` or ``forkserver`` (SB3's ``SubprocVecEnv`` by default) has
+        not imported r2wrap, unless the main script does at its top: name the module in the id
+        there, as Gymnasium allows, ``make_vec_env("r2wrap.tasks:r2wrap/PyBullet-reach-target-v0",
+        vec_env_cls=SubprocVecEnv)``. An env built here and sent to such a process is copied whole.
     """
     for suite in SUITES.values():
         for name, steps in suite.limits.items():
