@@ -60,6 +60,7 @@ def grid_config() -> Any:
     return TrainConfig(
         TASK,
         method=METHOD,
+        recipe="paper",  # the grid's run: raw observations
         demos=DEMOS,
         steps=STEPS,
         seed=SEED,
@@ -374,11 +375,11 @@ def analyse() -> list[dict[str, Any]]:
     from r2wrap.training.envs import env_maker
 
     cfg = grid_config()
-    resolved = {**baselines.defaults(METHOD), **HYPER}
+    resolved = {**baselines.defaults(METHOD, recipe="paper"), **HYPER}
     make = env_maker(TASK, {}, {k: resolved.get(k) for k in ("gamma", "horizon")})
     eval_make = lambda: make(cfg.resolved_eval_seed)  # noqa: E731
     demos = datasets.to_transitions(datasets.load(DEMOS), bonus=0)
-    model, _ = baselines.build(METHOD, make(SEED), demos=demos, seed=SEED, hyper=dict(HYPER))
+    model, _ = baselines.build(METHOD, make(SEED), demos=demos, seed=SEED, hyper=dict(HYPER), recipe="paper")
     demo_obs = th.as_tensor(np.asarray(demos.observations, dtype=np.float32))
     demo_act_raw = np.asarray(demos.actions, dtype=np.float32)
     demo_act = th.as_tensor(np.clip(demo_act_raw, -1, 1))

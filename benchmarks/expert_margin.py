@@ -33,7 +33,7 @@ def measure(
     from r2wrap.tasks import make_env
 
     expert = for_task(task, version=version)
-    env = make_env(task, seed=seed)
+    env = make_env(task, seed=seed, gamma=0.95)
     wins, lengths = 0, []
     for _ in range(episodes):
         obs, _ = env.reset()
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     task = args.task if "/" in args.task else f"metaworld/{args.task}"
     name = task.split("/", 1)[1]
     versions = [0, *EXPERT_VERSIONS.get(task, {})]
-    limit = make_env(task).spec.max_episode_steps
+    limit = make_env(task, gamma=0.95).spec.max_episode_steps
     axis_name = "xyzg"[args.axis]
     described = {0: "Meta-World's scripted policy"}
     described.update({v: f"`r2wrap.experts.{cls.__name__}`" for v, cls in EXPERT_VERSIONS.get(task, {}).items()})

@@ -11,16 +11,18 @@ agent's own real successes. Nothing else differs: same seed, nets, learning rate
 The recipe (SB3-zoo's HER settings for Fetch, scaled to 2 CPU cores): [256, 256] nets, batch 256,
 lr 1e-3, γ 0.95, τ 0.05, 1000 steps before learning, one gradient step per env step. Every
 ``--eval-every`` steps the deterministic policy plays ``--eval-episodes`` fresh episodes (env seed
-``10_000 + seed``). A run writes ``curve.csv`` and ``summary.json`` to
-``benchmarks/results/fetch_her/<method>-seed<seed>/`` when it ends; a finished run is never run
-again, an interrupted one starts over (a run is a few minutes). ``summary.json`` names the commit
-of the r2wrap that ran (``PYTHONPATH=<a git worktree> python benchmarks/fetch_her.py`` runs a fixed
-one). The dataset is built on first use under ``runs/fetch_her/datasets`` (the expert: 100/100 on
-seeds 0–99, about 20 s).
+``10_000 + seed``). A run writes ``curve.csv`` and ``summary.json`` to ``OUT/<method>-seed<seed>/``
+when it ends, ``OUT`` being ``runs/fetch_her`` (``--out``), or the committed
+``benchmarks/results/fetch_her`` with ``--write``; a run whose summary there has the same steps and
+evaluation settings is kept, any other is trained (again), an interrupted one starts over (a run is a
+few minutes). ``summary.json`` names the commit of the r2wrap that ran (``PYTHONPATH=<a git worktree>
+python benchmarks/fetch_her.py`` runs a fixed one). At the end the table of ``OUT`` is printed and
+written there (``TABLE.md``, ``fetch_push.png``). The dataset is built on first use under
+``runs/fetch_her/datasets`` (the expert: 100/100 on seeds 0–99, about 20 s).
 
-    python benchmarks/fetch_her.py --seeds 0,1,2                    # both methods, 20k steps
-    python benchmarks/fetch_her.py --methods her-r2 --seeds 1 --steps 30000
-    python benchmarks/fetch_her.py --report                          # table + PNG from what is there
+    python benchmarks/fetch_her.py --seeds 0 --steps 1000             # a short try, in runs/fetch_her
+    python benchmarks/fetch_her.py --seeds 0,1,2 --write              # the committed results, 20k steps
+    python benchmarks/fetch_her.py --report --write                   # their table + PNG again
 """
 
 from __future__ import annotations
@@ -37,7 +39,10 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The committed results (written only with ``--write``).
 RESULTS = ROOT / "benchmarks" / "results" / "fetch_her"
+#: Where runs go without ``--write``.
+SCRATCH = ROOT / "runs" / "fetch_her"
 DATASETS = ROOT / "runs" / "fetch_her" / "datasets"
 TASK = "robotics/FetchPush-v4"
 METHODS = ("her", "her-r2")
@@ -66,8 +71,18 @@ def _source_commit() -> str:
     return out.stdout.strip() or "unknown"
 
 
-def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int) -> Path:
-    """Train one learner, evaluating as it goes; returns the result folder."""
+def finished(folder: Path, steps: int, eval_every: int, eval_episodes: int) -> bool:
+    """True when ``folder/summary.json`` is a run of these steps and evaluation settings."""
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    settings = (summary.get("steps"), summary.get("eval_every", 2500), summary.get("eval_episodes"))
+    return settings == (steps, eval_every, eval_episodes)
+
+
+def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int, root: Path = SCRATCH) -> Path:
+    """Train one learner, evaluating as it goes; returns the result folder ``root/<method>-seed<seed>``."""
     import torch
     from stable_baselines3 import SAC, HerReplayBuffer
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -77,7 +92,7 @@ def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int)
     from r2wrap.training.evaluation import evaluate_success
 
     torch.set_num_threads(1)
-    out = RESULTS / f"{method}-seed{seed}"
+    out = root / f"{method}-seed{seed}"
     env = make_env(TASK, seed=seed, gamma=0.95)
     eval_env = make_env(TASK, seed=10_000 + seed, gamma=0.95)
     model = SAC(
@@ -148,6 +163,7 @@ def run(method: str, seed: int, steps: int, eval_every: int, eval_episodes: int)
         "best_success_rate": max(r["success_rate"] for r in rows),
         "wall_time_s": round(wall, 1),
         "env_steps_per_s": round(steps / wall, 1),
+        "eval_every": eval_every,
         "eval_episodes": eval_episodes,
         "source": _source_commit(),
     }
@@ -170,9 +186,10 @@ def no_action_floor(seed: int, episodes: int) -> float:
     return float(evaluate_success(lambda o: np.zeros(4), env, episodes)["success_rate"])
 
 
-def report() -> str:
-    """A Markdown table (mean ± std of the final and last-3 success over seeds, and the no-action floor of
-    the same evaluation episodes) and ``fetch_push.png`` (:func:`r2wrap.bench.plots.plot_curves`)."""
+def report(root: Path = SCRATCH) -> str:
+    """A Markdown table of the runs in ``root`` (mean ± std of the final and last-3 success over seeds, and
+    the no-action floor of the same evaluation episodes), written to ``root/TABLE.md`` with
+    ``fetch_push.png`` (:func:`r2wrap.bench.plots.plot_curves`)."""
     import numpy as np
 
     from r2wrap.bench.plots import plot_curves
@@ -184,7 +201,7 @@ def report() -> str:
     ]
     records = []
     for method in METHODS:
-        folders = sorted(RESULTS.glob(f"{method}-seed*/summary.json"))
+        folders = sorted(root.glob(f"{method}-seed*/summary.json"))
         if not folders:
             continue
         sums = [json.loads(p.read_text()) for p in folders]
@@ -203,11 +220,12 @@ def report() -> str:
             f"{', '.join(f'{x:.2f}' for x in floors)} | "
             f"{np.mean([s['env_steps_per_s'] for s in sums]):.0f} |"
         )
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    if records:
-        plot_curves(records, RESULTS, reps=2000, filename="fetch_push.png")
+    if not records:
+        return f"no runs in {root}"
+    root.mkdir(parents=True, exist_ok=True)
+    plot_curves(records, root, reps=2000, filename="fetch_push.png")
     text = "\n".join(lines)
-    (RESULTS / "TABLE.md").write_text(
+    (root / "TABLE.md").write_text(
         f"# {TASK}, generated by `python benchmarks/fetch_her.py --report`\n\n{text}\n\n![](fetch_push.png)\n"
     )
     return text
@@ -220,19 +238,28 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=20_000)
     p.add_argument("--eval-every", type=int, default=2500)
     p.add_argument("--eval-episodes", type=int, default=50)
-    p.add_argument("--report", action="store_true", help="only write TABLE.md and the PNG")
+    p.add_argument("--out", type=Path, default=SCRATCH, help=f"where runs and the table go (default {SCRATCH})")
+    p.add_argument("--write", action="store_true", help=f"write the committed results, {RESULTS}, instead")
+    p.add_argument("--report", action="store_true", help="train nothing: the table and PNG of what is there")
     args = p.parse_args(argv)
+    root = RESULTS if args.write else args.out.resolve()
+    if root == RESULTS.resolve() and not args.write:
+        p.error(f"{RESULTS} holds the committed results: pass --write to write there")
+    methods = [m for m in args.methods.split(",") if m]
+    for method in methods:
+        if method not in METHODS:
+            p.error(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
     if not args.report:
         warnings.filterwarnings("ignore", category=UserWarning)
         for seed in (int(s) for s in args.seeds.split(",")):
-            for method in args.methods.split(","):
-                if method not in METHODS:
-                    p.error(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
-                if (RESULTS / f"{method}-seed{seed}" / "summary.json").exists():
+            for method in methods:
+                folder = root / f"{method}-seed{seed}"
+                if finished(folder, args.steps, args.eval_every, args.eval_episodes):
+                    print(f"kept {folder} ({args.steps} steps, finished)", flush=True)
                     continue
-                done = run(method, seed, args.steps, args.eval_every, args.eval_episodes)
-                print(f"wrote {done.relative_to(ROOT)}", flush=True)
-    print(report())
+                done = run(method, seed, args.steps, args.eval_every, args.eval_episodes, root)
+                print(f"wrote {done}", flush=True)
+    print(report(root))
     return 0
 
 

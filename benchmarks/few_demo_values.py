@@ -71,13 +71,14 @@ def _demo_episodes(dataset_id: str, episodes: int) -> list[Any]:
 def _demos_and_model(run: Path, episodes: list[Any]) -> tuple[Any, Any]:
     """The run's demos ``episodes`` in its env's observation form (as ``r2wrap train`` gives them to the
     learner: raw rewards, :func:`r2wrap.datasets.fit_to_env`) and the run's final model."""
-    from r2wrap.baselines import build
+    from r2wrap.baselines import build, defaults
     from r2wrap.datasets import fit_to_env, to_transitions
     from r2wrap.training import resume_config
     from r2wrap.training.envs import env_maker
 
     cfg = resume_config(run)
-    env = env_maker(cfg.task, cfg.env_options)(cfg.seed)
+    resolved = {**defaults(cfg.method), **cfg.hyper}  # the run's recipe is in cfg.hyper
+    env = env_maker(cfg.task, cfg.env_options, {k: resolved.get(k) for k in ("gamma", "horizon")})(cfg.seed)
     demos = fit_to_env(to_transitions(episodes, bonus=0), env)
     # a small replay buffer (the weights are all that is loaded), still room for every demo row
     hyper = {**dict(cfg.hyper), "buffer_size": len(demos.rewards) + 1000}

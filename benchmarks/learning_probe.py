@@ -51,11 +51,12 @@ class Checkpoints(BaseCallback):
 def run(
     task: str, method: str, seed: int, args: argparse.Namespace, hyper: dict[str, Any], demos: Any
 ) -> dict[str, Any]:
-    env = make_env(task, seed=seed)
+    env = make_env(task, seed=seed, gamma=0.95)  # the learners' gamma, for the env's R² report
     demos = None if method == "sac" else demos
     own = {k: v for k, v in hyper.items() if k in defaults(method)}
-    model, callbacks = build(method, env, demos=demos, seed=seed, hyper=own)
-    probe = Checkpoints(make_env(task, seed=seed + 1000), args.eval_every, args.eval_episodes)
+    # the paper's recipe, as the committed probes ran (raw observations: the demos are not extended)
+    model, callbacks = build(method, env, demos=demos, seed=seed, hyper=own, recipe="paper")
+    probe = Checkpoints(make_env(task, seed=seed + 1000, gamma=0.95), args.eval_every, args.eval_episodes)
     t0 = time.perf_counter()
     model.learn(args.steps, callback=[*callbacks, probe])
     return {"method": method, "seed": seed, "hyper": own, "rates": probe.rates, "seconds": time.perf_counter() - t0}

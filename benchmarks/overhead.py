@@ -1,7 +1,8 @@
 """Overhead of R² against the plain baseline, as ratios measured in one run.
 
-Run: ``.venv/bin/python benchmarks/overhead.py`` (or ``make bench``); about 7 minutes on 2 cores.
-Writes ``benchmarks/results/overhead.json`` and prints a Markdown table.
+Run: ``.venv/bin/python benchmarks/overhead.py`` (or ``make bench``); about 7 minutes on 2 idle
+cores, much longer on a busy machine. Each round prints a progress line to stderr (the measure, the
+round, the time so far). Writes ``benchmarks/results/overhead.json`` and prints a Markdown table.
 
 Each comparison alternates the two variants over several rounds and reports the median ratio, so
 drift of the machine's speed hits both sides alike. Targets (issue 2): wrapper step ≤ 1.03× a
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -29,14 +31,25 @@ warnings.filterwarnings("ignore")
 RESULTS = Path(__file__).parent / "results" / "overhead.json"
 
 
-def alternate(a: Callable[[], float], b: Callable[[], float], rounds: int) -> tuple[float, float, float]:
+START = time.perf_counter()
+
+
+def progress(text: str) -> None:
+    """One line on stderr, with the time since the start (the table goes to stdout)."""
+    print(f"[{time.perf_counter() - START:6.0f} s] {text}", file=sys.stderr, flush=True)
+
+
+def alternate(
+    a: Callable[[], float], b: Callable[[], float], rounds: int, label: str = ""
+) -> tuple[float, float, float]:
     """Median seconds of a and b over alternating rounds, and the median of per-round ratios b/a."""
     ta, tb, ratios = [], [], []
-    for _ in range(rounds):
+    for i in range(rounds):
         x, y = a(), b()
         ta.append(x)
         tb.append(y)
         ratios.append(y / x)
+        progress(f"{label}: round {i + 1}/{rounds}, ratio {y / x:.3f}")
     return statistics.median(ta), statistics.median(tb), statistics.median(ratios)
 
 
@@ -61,7 +74,7 @@ def time_steps(env: gym.Env, n: int) -> float:
 def bench_wrapper(rounds: int, n: int) -> dict[str, float]:
     raw = metaworld_env()
     wrapped = r2wrap.RewardRelabelWrapper(metaworld_env(), horizon=5, gamma=0.95)
-    ta, tb, ratio = alternate(lambda: time_steps(raw, n), lambda: time_steps(wrapped, n), rounds)
+    ta, tb, ratio = alternate(lambda: time_steps(raw, n), lambda: time_steps(wrapped, n), rounds, "wrapper step")
     return {"raw_step_us": ta / n * 1e6, "wrapped_step_us": tb / n * 1e6, "ratio": ratio}
 
 
@@ -93,6 +106,7 @@ def filled_buffers(size: int, n_envs: int = 1):
 
 
 def bench_sample(rounds: int, n: int, batch: int = 256, size: int = 100_000) -> dict[str, float]:
+    progress(f"sample: filling two buffers of {size} transitions")
     plain, r2 = filled_buffers(size)
 
     def sampler(buf) -> Callable[[], float]:
@@ -104,7 +118,7 @@ def bench_sample(rounds: int, n: int, batch: int = 256, size: int = 100_000) -> 
 
         return run
 
-    ta, tb, ratio = alternate(sampler(plain), sampler(r2), rounds)
+    ta, tb, ratio = alternate(sampler(plain), sampler(r2), rounds, "sample(256)")
     return {"plain_sample_us": ta / n * 1e6, "r2_sample_us": tb / n * 1e6, "ratio": ratio, "batch": batch}
 
 
@@ -113,7 +127,9 @@ def collect_time(callback: bool, n: int) -> float:
 
     from r2wrap.sb3 import R2Callback
 
-    env = r2wrap.RewardRelabelWrapper(TaggedEnv(success_at=[20, None, 35], max_episode_steps=50), horizon=5)
+    env = r2wrap.RewardRelabelWrapper(
+        TaggedEnv(success_at=[20, None, 35], max_episode_steps=50), horizon=5, gamma=0.99
+    )  # SB3 SAC's default gamma
     model = SAC("MlpPolicy", env, learning_starts=10**9, policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")
     start = time.perf_counter()
     model.learn(n, callback=R2Callback(horizon=5) if callback else None)
@@ -121,7 +137,9 @@ def collect_time(callback: bool, n: int) -> float:
 
 
 def bench_callback(rounds: int, n: int) -> dict[str, float]:
-    ta, tb, ratio = alternate(lambda: collect_time(False, n), lambda: collect_time(True, n), rounds)
+    ta, tb, ratio = alternate(
+        lambda: collect_time(False, n), lambda: collect_time(True, n), rounds, "SB3 collect, R2Callback"
+    )
     return {"collect_step_us": ta / n * 1e6, "callback_us_per_step": (tb - ta) / n * 1e6, "collect_ratio": ratio}
 
 
@@ -150,8 +168,12 @@ def sac_time(variant: str, steps: int) -> float:
 
 
 def bench_sac(rounds: int, steps: int) -> dict[str, float]:
-    plain_cb = alternate(lambda: sac_time("plain", steps), lambda: sac_time("callback", steps), rounds)
-    plain_buf = alternate(lambda: sac_time("plain", steps), lambda: sac_time("buffer", steps), rounds)
+    plain_cb = alternate(
+        lambda: sac_time("plain", steps), lambda: sac_time("callback", steps), rounds, "SAC, R2Callback"
+    )
+    plain_buf = alternate(
+        lambda: sac_time("plain", steps), lambda: sac_time("buffer", steps), rounds, "SAC, R2ReplayBuffer"
+    )
     return {
         "plain_steps_per_s": steps / plain_cb[0],
         "callback_steps_per_s": steps / plain_cb[1],
@@ -172,6 +194,7 @@ def main() -> None:
         "callback": bench_callback(rounds=3 if q else 5, n=300 if q else 5000),
         "sac": bench_sac(rounds=1 if q else 5, steps=300 if q else 3000),
     }
+    progress("done")
     if not q:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
         RESULTS.write_text(json.dumps(results, indent=2) + "\n")

@@ -21,7 +21,7 @@ from r2wrap.tasks import PYBULLET, episode_limit, make_env
 
 def run(task: str, episodes: int, noise: float) -> tuple[int, list[int], list[int]]:
     """Successes, the successful lengths and the failed seeds of ``episodes`` seeded episodes."""
-    env, expert = make_env(task), for_task(task, noise=noise, seed=0)
+    env, expert = make_env(task, gamma=0.95), for_task(task, noise=noise, seed=0)  # gamma: r2wrap train's
     lengths, failed = [], []
     for seed in range(episodes):
         obs, _ = env.reset(seed=seed)

@@ -4,9 +4,10 @@
     .venv/bin/python benchmarks/pybullet_learning.py --method r2
     .venv/bin/python benchmarks/pybullet_learning.py --method stir2 --steps 6000 --seed 1
 
-One run per call: ``r2wrap.baselines.build(method, make_env(task, seed=s, gamma=0.95), demos=..., seed=s)``
-(the shared recipe: [64, 64] nets, lr 1e-3, batch 64, γ 0.95, 1000 steps before learning; one
-torch thread) trained for ``--steps`` env steps, then its deterministic policy evaluated on
+One run per call: ``r2wrap.baselines.build(method, make_env(task, seed=s, gamma=0.95), demos=...,
+seed=s, recipe="paper")`` (the paper's recipe unless ``--recipe best``: [64, 64] nets, lr 1e-3,
+batch 64, γ 0.95, 1000 steps before learning; one torch thread) trained for ``--steps`` env steps,
+then its deterministic policy evaluated on
 ``--episodes`` fresh placements (env seed s + 1000). ``sac`` gets no demos; the others get the
 task's shipped 100-episode dataset. Prints one Markdown table row.
 """
@@ -47,13 +48,19 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=4000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument(
+        "--recipe",
+        choices=("paper", "best"),
+        default="paper",
+        help="whose defaults (r2wrap.baselines.defaults): paper, as the README's figures ran, or best",
+    )
     args = parser.parse_args()
     warnings.filterwarnings("ignore")
     torch.set_num_threads(1)
     start = time.perf_counter()
     demos = None if args.method == "sac" else to_transitions(load(dataset_id(args.task)))
     env = make_env(args.task, seed=args.seed, gamma=0.95)
-    model, callbacks = build(args.method, env, demos=demos, seed=args.seed)
+    model, callbacks = build(args.method, env, demos=demos, seed=args.seed, recipe=args.recipe)
     model.learn(args.steps, callback=callbacks)
     rate = evaluate(model, args.task, args.seed + 1000, args.episodes)
     wall = time.perf_counter() - start

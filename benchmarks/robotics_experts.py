@@ -2,11 +2,12 @@
 
     .venv/bin/python benchmarks/robotics_experts.py                 # 100 episodes a task, seeds 0..99
     .venv/bin/python benchmarks/robotics_experts.py --episodes 20 --tasks robotics/FetchPush-v4
+    .venv/bin/python benchmarks/robotics_experts.py --write         # and rewrite the committed JSON
 
 Each episode is ``make_env(task)`` reset with ``seed=i`` and run with ``r2wrap.experts.for_task(task)``
 (no action noise) until it ends: a success ends it (terminated, reward R), the 50-step limit
 truncates it. Prints a Markdown table (success rate with a 95 % Wilson interval, mean length of the
-successful episodes, env steps per second) and writes it as JSON to
+successful episodes, env steps per second); ``--write`` also writes it as JSON to the committed
 ``benchmarks/results/robotics_experts.json``.
 """
 
@@ -24,6 +25,7 @@ import numpy as np
 from r2wrap.experts import for_task
 from r2wrap.tasks import make_env
 from r2wrap.tasks.robotics import ROBOTICS
+from r2wrap.training.envs import import_suite_quietly
 
 OUT = Path(__file__).resolve().parent / "results" / "robotics_experts.json"
 
@@ -70,9 +72,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--tasks", nargs="*", default=list(ROBOTICS.tasks))
-    parser.add_argument("--no-save", action="store_true", help="print only, do not write the JSON")
+    parser.add_argument("--write", action="store_true", help=f"also write the table to {OUT} (a tracked file)")
     args = parser.parse_args()
     warnings.filterwarnings("ignore", message="Constant")
+    import_suite_quietly(ROBOTICS.tasks[0])
     rows = [measure(task, args.episodes) for task in args.tasks]
     print("| task | success (seeds 0..N-1) | 95 % Wilson | mean length of successes | env steps/s |")
     print("|---|---|---|---|---|")
@@ -82,7 +85,7 @@ def main() -> int:
             f"| `{r['task']}` | {r['success_rate']:.2f} ({r['successes']}/{r['episodes']}) | {low:.2f}–{high:.2f} "
             f"| {r['mean_length_of_successes']} | {r['steps_per_s']:.0f} |"
         )
-    if not args.no_save:
+    if args.write:
         OUT.parent.mkdir(parents=True, exist_ok=True)
         OUT.write_text(json.dumps(rows, indent=2) + "\n")
         print(f"wrote {OUT}")

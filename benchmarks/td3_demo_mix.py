@@ -55,7 +55,7 @@ class _Evaluate(BaseCallback):
         self.start = time.perf_counter()
 
     def evaluate(self) -> None:
-        env = make_env(self.task, seed=self.seed + 1_000_000)
+        env = make_env(self.task, seed=self.seed + 1_000_000, gamma=0.95)
         r = evaluate_success(lambda obs: self.model.predict(obs, deterministic=True)[0], env, self.episodes)
         buf = self.model.replay_buffer
         schedule = getattr(buf, "schedule", None)
@@ -89,7 +89,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     name = args.task.removeprefix("metaworld/")
     demos = to_transitions(load(f"r2wrap/metaworld-{name}/expert-v0"), bonus=0)
-    env = make_env(args.task, seed=args.seed)
+    env = make_env(args.task, seed=args.seed, gamma=0.95)
     r2 = {} if args.no_r2 else {"horizon": 5, "gamma": 0.95}
     if args.demo_fraction > 0:
         cls = DemoMixReplayBuffer if args.no_r2 else R2DemoMixReplayBuffer

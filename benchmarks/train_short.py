@@ -4,7 +4,8 @@
     .venv/bin/python benchmarks/train_short.py --methods r2 --steps 4000 --task metaworld/button-press-v3
 
 Each run is a separate ``r2wrap train`` process (so the figure includes start-up and dataset
-loading), with the defaults (authors' settings, 50 eval episodes every 2500 steps and at the end).
+loading), with ``--recipe paper`` (the authors' settings, as the README's figures ran; ``--recipe
+best`` for r2wrap train's default), 50 eval episodes every 2500 steps and at the end.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ def main() -> None:
     parser.add_argument("--methods", default="r2,sac")
     parser.add_argument("--steps", type=int, default=4000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--recipe", choices=("paper", "best"), default="paper", help="r2wrap train --recipe")
     parser.add_argument("--out", default=None, help="where the run folders go (default: a temporary folder)")
     args = parser.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="r2wrap-short-"))
@@ -46,6 +48,8 @@ def main() -> None:
             str(args.seed),
             "--run-dir",
             str(run),
+            "--recipe",
+            args.recipe,
             "--no-progress",
         ]
         if method != "sac":

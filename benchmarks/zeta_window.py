@@ -24,6 +24,9 @@ import numpy as np
 
 import r2wrap
 
+#: The authors' discount: the schedules' b is eq. (1)'s bound at it, and the env's R² report uses it too.
+GAMMA = 0.95
+
 
 class SeenSoFar:
     """The schedule's bonus as it was before issue 8: ζ over the episodes recorded so far (no decay)."""
@@ -42,7 +45,7 @@ class SeenSoFar:
 
 def random_outcomes(episodes: int, seed: int) -> list[bool]:
     """Success of each of ``episodes`` random-policy episodes of drawer-close."""
-    env = r2wrap.make_env("metaworld/drawer-close-v3", seed=seed)
+    env = r2wrap.make_env("metaworld/drawer-close-v3", seed=seed, gamma=GAMMA)
     env.action_space.seed(seed)
     env.reset(seed=seed)
     out: list[bool] = []
@@ -60,7 +63,7 @@ def main() -> None:
     parser.add_argument("--seeds", default="0,1,2,3,4,5,6,7")
     args = parser.parse_args()
     start = time.perf_counter()
-    b = r2wrap.max_bonus(100.0, 5, 0.95)
+    b = r2wrap.max_bonus(100.0, 5, GAMMA)
     print(f"drawer-close-v3, random policy, {args.episodes} episodes a seed; b = {b:.2f}, window 100")
     print(
         "| seed | successes | first success (episode) | bonus after it: before / after "

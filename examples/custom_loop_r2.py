@@ -88,7 +88,8 @@ class Buffer:
 if __name__ == "__main__":
     args = parse(Args)
     th.manual_seed(args.seed), np.random.seed(args.seed)
-    env, eval_env = make_env(args.task, seed=args.seed), make_env(args.task, seed=args.seed + 1000)
+    env = make_env(args.task, seed=args.seed, gamma=args.gamma)
+    eval_env = make_env(args.task, seed=args.seed + 1000, gamma=args.gamma)
     od, ad = env.observation_space.shape[0], env.action_space.shape[0]
     actor, q1, q2 = Actor(od, ad), mlp(od + ad, 1), mlp(od + ad, 1)
     q1_t, q2_t = mlp(od + ad, 1), mlp(od + ad, 1)

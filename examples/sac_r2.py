@@ -54,7 +54,7 @@ def evaluate(model: SAC, env, episodes: int) -> float:
 
 if __name__ == "__main__":
     args = parse(Args)
-    env = make_env(args.task, seed=args.seed)
+    env = make_env(args.task, seed=args.seed, gamma=args.gamma)
     model = SAC(
         "MlpPolicy", env, learning_rate=1e-3, buffer_size=100_000, learning_starts=min(1000, args.steps // 2),
         batch_size=64, gamma=args.gamma, ent_coef="auto_0.2", policy_kwargs=dict(net_arch=[64, 64]), seed=args.seed,
@@ -66,5 +66,5 @@ if __name__ == "__main__":
     # Each successful online episode is relabelled the same way once it ends (bonus b·(1 − ζ), decaying).
     callback = R2Callback(horizon=args.horizon)
     model.learn(args.steps, callback=callback)
-    rate = evaluate(model, make_env(args.task, seed=args.seed + 1000), args.eval_episodes)
+    rate = evaluate(model, make_env(args.task, seed=args.seed + 1000, gamma=args.gamma), args.eval_episodes)
     print(f"success rate over {args.eval_episodes} episodes: {rate:.2f} (bonus now {callback.schedule.value:.2f})")

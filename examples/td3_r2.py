@@ -58,7 +58,7 @@ def evaluate(model: TD3, env, episodes: int) -> float:
 
 if __name__ == "__main__":
     args = parse(Args)
-    env = make_env(args.task, seed=args.seed)
+    env = make_env(args.task, seed=args.seed, gamma=args.gamma)
     dim = env.action_space.shape[0]
     model = TD3(
         "MlpPolicy", env, learning_rate=1e-3, buffer_size=100_000, learning_starts=min(1000, args.steps // 2),
@@ -72,5 +72,5 @@ if __name__ == "__main__":
     print(f"{n} demonstration transitions written")
     callback = R2Callback(horizon=args.horizon)
     model.learn(args.steps, callback=callback)
-    rate = evaluate(model, make_env(args.task, seed=args.seed + 1000), args.eval_episodes)
+    rate = evaluate(model, make_env(args.task, seed=args.seed + 1000, gamma=args.gamma), args.eval_episodes)
     print(f"success rate over {args.eval_episodes} episodes: {rate:.2f} (bonus now {callback.schedule.value:.2f})")

@@ -123,8 +123,11 @@ if __name__ == "__main__":
     n = add_demonstrations(rb, load(args.dataset or dataset_id(args.task)), env=env)
     print(f"{n} demonstration transitions written; bonus {rb.schedule.value:.2f}", flush=True)
 
+    # The actor keeps no recurrent state, so it needs none of the transforms (InitTracker) TorchRL
+    # would add for one; saying so is also what silences TorchRL's FutureWarning about them.
     collector = Collector(env, actor, frames_per_batch=args.frames_per_batch, total_frames=args.steps,
-                          init_random_frames=min(args.learning_starts, args.steps // 2))  # fmt: skip
+                          init_random_frames=min(args.learning_starts, args.steps // 2),
+                          auto_register_policy_transforms=False)  # fmt: skip
     start, frames = time.time(), 0
     for batch in collector:
         rb.extend(batch)  # relabels each episode the batch ends in success

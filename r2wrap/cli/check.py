@@ -26,8 +26,12 @@ def _from_entry_point(target: str) -> Callable[[], gym.Env[Any, Any]]:
     return obj  # type: ignore[no-any-return]
 
 
-def env_factory(target: str) -> Callable[[], gym.Env[Any, Any]]:
+def env_factory(target: str, gamma: float | None = None) -> Callable[[], gym.Env[Any, Any]]:
     """A function that builds the env ``target`` names: an r2wrap task, a ``module:Class`` or a Gymnasium id.
+
+    Note:
+        An r2wrap task is built in R² form with the learner's discount ``gamma``, which sets the
+        wrapper's default bonus (eq. (1)); a ``module:Class`` or Gymnasium id is checked as it is built.
 
     Example:
         >>> env_factory("r2wrap.testing.envs:TaggedEnv")().unwrapped.__class__.__name__
@@ -36,9 +40,13 @@ def env_factory(target: str) -> Callable[[], gym.Env[Any, Any]]:
         Traceback (most recent call last):
         ...
         r2wrap.errors.InvalidParameterError: `target` 'NoSuchEnv-v9' is neither an r2wrap task, ...Gymnasium id
+        >>> env_factory("metaworld/reech-v3")
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: `target` 'metaworld/reech-v3' is ...; did you mean 'metaworld/reach-v3'?
 
     Raises:
-        InvalidParameterError: ``target`` names nothing that can be built.
+        InvalidParameterError: ``target`` names nothing that can be built (with the closest name).
     """
     if ":" in target and target not in gym.registry:
         return _from_entry_point(target)
@@ -48,19 +56,36 @@ def env_factory(target: str) -> Callable[[], gym.Env[Any, Any]]:
     except (ImportError, InvalidParameterError, AttributeError):
         task = None
     if task is not None:
-        return lambda: tasks.make_env(task)  # type: ignore[no-any-return]
+        from r2wrap.training.envs import import_suite_quietly
+
+        import_suite_quietly(task)
+        options = {} if gamma is None else {"gamma": gamma}
+        return lambda: tasks.make_env(task, **options)  # type: ignore[no-any-return]
     if target in gym.registry:
         return lambda: gym.make(target)
     raise InvalidParameterError(
         f"`target` {target!r} is neither an r2wrap task, a `module:Class` entry point, nor a registered Gymnasium id"
+        + _closest_name(target)
     )
+
+
+def _closest_name(target: str) -> str:
+    """``"; did you mean 'x'?"`` for the r2wrap task or Gymnasium id closest to ``target``, or ``""``."""
+    from r2wrap.baselines.registry import closest
+
+    try:
+        names: list[str] = list(importlib.import_module("r2wrap.tasks").TASKS)
+    except ImportError:
+        names = []
+    match = closest(target, [*names, *gym.registry])
+    return f"; did you mean {match!r}?" if match else ""
 
 
 def run(args: argparse.Namespace) -> int:
     """Check the env and print the report; 1 when it has errors (or warnings with ``--strict``)."""
     from r2wrap.testing.checker import check_env
 
-    factory = env_factory(args.target)
+    factory = env_factory(args.target, gamma=args.gamma)
     policy = None
     if args.expert:
         experts = importlib.import_module("r2wrap.experts")
@@ -91,6 +116,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="an r2wrap task (metaworld/reach-v3), a `module:Class` (built without arguments) or a Gymnasium id",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the resets and random actions (default 0)")
+    parser.add_argument(
+        "--gamma",
+        type=float,
+        default=0.95,
+        help="the learner's discount, for an r2wrap task's bonus (eq. (1)); default 0.95, r2wrap train's",
+    )
     parser.add_argument("--episodes", type=int, default=5, help="episodes of random actions (default 5)")
     parser.add_argument("--max-steps", type=int, default=1000, help="longest episode checked (default 1000)")
     parser.add_argument("--success-key", default=None, help="the info key holding success, if not success/is_success")

@@ -37,6 +37,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--demos", help="dataset id (default: the task's expert dataset)")
     p.add_argument("--eval-every", type=int, help="steps between evaluations (default 2500)")
     p.add_argument("--eval-episodes", type=int, help="episodes per evaluation (default 50)")
+    p.add_argument(
+        "--recipe",
+        help="whose defaults, as for `r2wrap train` (default best: the best measured; paper: the paper's settings)",
+    )
     p.add_argument("--out", metavar="DIR", help="the comparison folder (default runs/compare/<task>)")
     p.add_argument(
         "--set",
@@ -122,12 +126,15 @@ def _plot(path: Path, curves: dict[str, list[list[dict[str, Any]]]], title: str)
 
 def run(args: argparse.Namespace) -> int:
     """Run ``r2wrap compare``."""
-    from r2wrap.cli.train import build_config
+    from r2wrap.baselines.registry import resolve_method
+    from r2wrap.cli.train import build_config, check_before_training
     from r2wrap.training.checkpoint import latest_checkpoint
     from r2wrap.training.run import RunFolder, atomic_write_text
     from r2wrap.training.trainer import train
 
-    methods = _csv_list("methods", args.methods, str)
+    methods = [resolve_method(m) for m in _csv_list("methods", args.methods, str)]
+    if len(set(methods)) != len(methods):
+        raise InvalidParameterError(f"`--methods` should list distinct values. Received {args.methods!r}")
     seeds = _csv_list("seeds", args.seeds, int)
     out = Path(args.out) if args.out else Path("runs") / "compare" / args.task.replace("/", "-").replace(":", "-")
     demos = args.demos or _default_demos(args.task)
@@ -137,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
             ns = argparse.Namespace(
                 task=args.task,
                 method=method,
+                recipe=args.recipe,
                 demos=None if method == "sac" else demos,
                 steps=args.steps,
                 seed=seed,
@@ -151,11 +159,9 @@ def run(args: argparse.Namespace) -> int:
                 no_progress=args.no_progress,
             )
             configs.append(build_config(ns))
-    from r2wrap.baselines import METHODS
-
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:
-        raise InvalidParameterError(f"unknown method(s) {unknown}; valid: {', '.join(METHODS)}")
+    for cfg in configs:  # the datasets and the env, once per method, before the first run starts
+        if cfg.seed == seeds[0]:
+            check_before_training(cfg)
     results: dict[str, list[dict[str, Any]]] = {m: [] for m in methods}
     curves: dict[str, list[list[dict[str, Any]]]] = {m: [] for m in methods}
     for cfg in configs:

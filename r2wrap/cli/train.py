@@ -139,7 +139,9 @@ def build_config(args: argparse.Namespace) -> Any:
         key, value = parse_assignment(text)
         values["env_options"][key] = value
     if getattr(args, "success_key", None):
-        values["env_options"]["success_key"] = args.success_key
+        from r2wrap.training.envs import SUCCESS_KEY
+
+        values["env_options"][SUCCESS_KEY] = args.success_key
     if args.no_progress:
         values["progress"] = False
     if "task" not in values:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import contextlib
+import importlib
+import io
+import sys
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -10,11 +14,12 @@ import gymnasium as gym
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 from r2wrap.wrapper import RewardRelabelWrapper
 
-__all__ = ["check_env_trainable", "env_maker"]
+__all__ = ["check_env_trainable", "env_maker", "import_suite_quietly"]
 
-#: The option of a user's env (a Gymnasium id or ``module:Class``) that goes to the
-#: :class:`~r2wrap.RewardRelabelWrapper` r2wrap puts around it, not to the env: the info key of success.
-SUCCESS_KEY = "success_key"
+#: The env option for the :class:`~r2wrap.RewardRelabelWrapper` r2wrap puts around a user's env (a
+#: Gymnasium id or ``module:Class``), not for the env: the info key that holds success
+#: (``r2wrap train --success-key KEY``). A dotted name, so it is never one of the env's own arguments.
+SUCCESS_KEY = "wrapper.success_key"
 
 EnvMaker = Callable[[int], gym.Env[Any, Any]]
 
@@ -36,6 +41,47 @@ class _SeedFirstReset(gym.Wrapper[Any, Any, Any, Any]):
     def forget_seed(self) -> None:
         """Drop the pending seed (a resumed run restores the generators instead)."""
         self._seed = None
+
+
+#: The third-party module each task suite imports, for :func:`import_suite_quietly`.
+_SUITE_MODULES = {"robotics": "gymnasium_robotics"}
+
+
+@contextlib.contextmanager
+def _without_release_notice(package: str) -> Iterator[None]:
+    """Drop the Farama release notice ``package`` prints to stderr when imported, keep all else.
+
+    Gymnasium-Robotics 1.2.1-1.4.2 print a paragraph about the Adroit tasks' rewards at import
+    (``farama_notifications``); r2wrap runs none of those tasks, so it is nothing the user can act on.
+    """
+    try:
+        from farama_notifications import notifications
+    except ImportError:
+        notices: list[str] = []
+    else:
+        notices = [str(text) for text in dict(notifications.get(package, {})).values()]
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            yield
+    finally:
+        text = captured.getvalue()
+        for notice in set(notices):
+            text = text.replace(notice + "\n", "")
+        sys.stderr.write(text)
+
+
+def import_suite_quietly(task: str) -> None:
+    """Import the third-party package ``task``'s suite needs, without its import-time release notice.
+
+    Example:
+        >>> import_suite_quietly("metaworld/reach-v3")  # nothing to import for it here
+    """
+    module = _SUITE_MODULES.get(task.split("/", 1)[0]) if "/" in task else None
+    if module is None or module in sys.modules:
+        return
+    with _without_release_notice(module), contextlib.suppress(ImportError):  # the suite says how to install
+        importlib.import_module(module)
 
 
 def _has_relabel_wrapper(env: gym.Env[Any, Any]) -> bool:
@@ -65,8 +111,8 @@ def env_maker(task: str, options: Mapping[str, Any] | None = None, report: Mappi
         seeded through ``make(seed=)``), a registered Gymnasium id, or a ``module:Class`` entry point
         (a user's own env). A user's env is wrapped in :class:`r2wrap.RewardRelabelWrapper` (unless it
         already is) and seeded at its first reset; it must end its episodes itself (a time limit).
-        Its option ``success_key`` (``r2wrap train --success-key KEY``) goes to that wrapper: the
-        info key that holds success, for an env that reports it under another name.
+        Its option ``wrapper.success_key`` (``r2wrap train --success-key KEY``) goes to that wrapper's
+        ``success_key``: the info key that holds success, for an env that reports it under another name.
         Nothing is built until the function is called, but the name is checked now. ``report``
         (``gamma``, ``horizon``: the learner's) configures the wrapper's ``info["r2"]`` report of a
         task of :data:`r2wrap.tasks.TASKS` unless ``options`` sets them; the learner-side buffer
@@ -88,10 +134,12 @@ def env_maker(task: str, options: Mapping[str, Any] | None = None, report: Mappi
     """
     opts = dict(options or {})
     report = {k: v for k, v in (report or {}).items() if v is not None}
-    if opts.get(SUCCESS_KEY) is not None:
-        report[SUCCESS_KEY] = opts.pop(SUCCESS_KEY)
-    else:
-        opts.pop(SUCCESS_KEY, None)
+    import_suite_quietly(task)
+    success_key = opts.pop(SUCCESS_KEY, None)
+    if success_key is not None:
+        if not isinstance(success_key, str) or not success_key:
+            raise InvalidParameterError(f"`success_key` should be an info key (a string). Received {success_key!r}")
+        report["success_key"] = success_key
     if ":" in task:
         try:
             creator = gym.envs.registration.load_env_creator(task)
@@ -102,9 +150,9 @@ def env_maker(task: str, options: Mapping[str, Any] | None = None, report: Mappi
 
     name = task if "/" in task else f"metaworld/{task}"
     if name in tasks.TASKS:
-        if SUCCESS_KEY in report:
+        if "success_key" in report:
             raise InvalidParameterError(
-                f"`success_key` {report[SUCCESS_KEY]!r}: task {name!r} reports its own success "
+                f"`success_key` {report['success_key']!r}: task {name!r} reports its own success "
                 "(info['is_success']); drop --success-key"
             )
         # The wrapper's info["r2"] report uses the learner's gamma and horizon unless the user set them.
@@ -162,7 +210,7 @@ def check_env_trainable(
         try:
             _, _, _, _, info = env.step(space.sample())
         except MissingSuccessSignalError as exc:
-            given = (report or {}).get(SUCCESS_KEY) or (options or {}).get(SUCCESS_KEY)
+            given = (options or {}).get(SUCCESS_KEY)
             where = f" under `--success-key` {given!r}" if given else ""
             raise MissingSuccessSignalError(
                 f"task {task!r} reports no success{where}: {_info_keys(str(exc))}add `--success-key KEY` naming "
