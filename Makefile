@@ -7,22 +7,26 @@ STAMP := $(VENV)/.installed
 
 .PHONY: venv test lint demo bench dist check-install docs clean
 
+# --no-compile: Python writes the .pyc of what it imports on first use, instead of pip compiling every
+# file of torch and the rest up front (about 30 s of CPU saved, 3 s paid back on the first import).
+PIP := $(PY) -m pip install -q --no-compile
+
 # The CPU build of torch lies on disk: install it first so nothing pulls a CUDA build.
 define venv_with_torch
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q torch==2.13.0
+	$(PIP) torch==2.13.0
 endef
 
 $(STAMP): pyproject.toml
 	$(venv_with_torch)
-	$(PY) -m pip install -q -e ".[dev]"
+	$(PIP) -e ".[dev]"
 	touch $(DEMO_STAMP) $(STAMP)
 
 # SB3, Meta-World and Minari; in a clone the datasets come from datasets/minari (no download).
 $(DEMO_STAMP): pyproject.toml
 	$(venv_with_torch)
-	$(PY) -m pip install -q -e ".[sb3,metaworld,minari]"
+	$(PIP) -e ".[sb3,metaworld,minari]"
 	touch $(DEMO_STAMP)
 
 venv: $(STAMP)

@@ -93,5 +93,5 @@ def test_extras_for_the_demo_and_for_development() -> None:
     assert '-e ".[sb3,metaworld,minari]"' in makefile and '-e ".[dev]"' in makefile
     # Every set-up path installs the CPU build of torch before anything that could pull a CUDA one.
     setups = re.findall(r"^\$\((?:DEMO_)?STAMP\): .*\n((?:\t.*\n)+)", makefile, re.M)
-    assert len(setups) == 2 and all(s.index("$(venv_with_torch)") < s.index("pip install -q -e") for s in setups)
-    assert "$(PY) -m pip install -q torch==2.13.0" in makefile
+    assert len(setups) == 2 and all(s.index("$(venv_with_torch)") < s.index("$(PIP) -e") for s in setups)
+    assert "\t$(PIP) torch==2.13.0\n" in makefile
