@@ -167,6 +167,15 @@ def test_sb3_plain_buffer_bonus_defaults_to_the_bound_for_the_datasets_success_r
     np.testing.assert_allclose(buf.rewards[:7, 0], [0, b, b, 10, b, b, 10], rtol=1e-6)
 
 
+def test_sb3_demo_store_bonus_defaults_to_the_bound_for_the_datasets_success_reward(r2_minari_path: Path) -> None:
+    ds = minari_dataset(r2_minari_path, 10.0)
+    buf = DemoMixReplayBuffer(100, OBS, gym.spaces.Box(-2, 2, (1,), np.float32), demo_fraction=0.5)
+    add_demonstrations(buf, ds, horizon=2, gamma=0.95)
+    assert buf.demo_buffer is not None
+    b = max_bonus(10.0, 2, 0.95)
+    np.testing.assert_allclose(buf.demo_buffer.rewards[:7, 0], [0, b, b, 10, b, b, 10], rtol=1e-6)
+
+
 def test_sb3_r2_buffer_refuses_a_dataset_of_another_success_reward(r2_minari_path: Path) -> None:
     ds = minari_dataset(r2_minari_path, 10.0)
     buf = R2ReplayBuffer(100, OBS, gym.spaces.Box(-2, 2, (1,), np.float32), horizon=2, gamma=0.95)
