@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -81,6 +82,18 @@ def _closest_name(target: str) -> str:
     return f"; did you mean {match!r}?" if match else ""
 
 
+def _quiet_expert(policy: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """The expert, without Meta-World's scripted policies' "Constant(s) may be too high" warning: those
+    policies clip their own gains by design, so the warning is nothing the user can act on."""
+
+    def act(obs: Any) -> Any:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Constant", category=UserWarning)
+            return policy(obs)
+
+    return act
+
+
 def run(args: argparse.Namespace) -> int:
     """Check the env and print the report; 1 when it has errors (or warnings with ``--strict``)."""
     from r2wrap.testing.checker import check_env
@@ -89,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     policy = None
     if args.expert:
         experts = importlib.import_module("r2wrap.experts")
-        policy = experts.for_task(args.target, seed=args.seed)
+        policy = _quiet_expert(experts.for_task(args.target, seed=args.seed))
     report = check_env(
         factory,
         seed=args.seed,
