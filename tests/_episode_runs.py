@@ -80,8 +80,23 @@ def run_sb3(model: Any, chunks: Sequence[Chunk]) -> Any:
     return model.replay_buffer
 
 
-def run_loop(buffer: Any, patterns: Sequence[SuccessPattern], limit: int, chunks: Sequence[Chunk], dtype: Any) -> Any:
-    """A CleanRL-style loop: step each env, hand ``buffer.add`` observations of ``dtype``, reset on done."""
+def run_loop(
+    buffer: Any,
+    patterns: Sequence[SuccessPattern],
+    limit: int,
+    chunks: Sequence[Chunk],
+    dtype: Any,
+    key: str | None = None,
+) -> Any:
+    """A CleanRL-style loop: step each env, hand ``buffer.add`` observations of ``dtype``, reset on done.
+
+    With ``key`` the observations go in as dicts ``{key: obs}`` (a dict replay buffer).
+    """
+
+    def as_given(x: np.ndarray) -> Any:
+        x = x.astype(dtype)
+        return x if key is None else {key: x}
+
     envs = [make() for make in factories(patterns, limit)]
     act = np.zeros((len(envs), 1), dtype=np.float32)
     obs = np.zeros(0)
@@ -103,8 +118,8 @@ def run_loop(buffer: Any, patterns: Sequence[SuccessPattern], limit: int, chunks
                 dones.append(done)
                 infos.append({"is_success": info["is_success"], "TimeLimit.truncated": truncated and not terminated})
             buffer.add(
-                obs.astype(dtype),
-                np.stack(real_next).astype(dtype),
+                as_given(obs),
+                as_given(np.stack(real_next)),
                 act,
                 np.asarray(rewards),
                 np.asarray(dones),
@@ -117,7 +132,13 @@ def run_loop(buffer: Any, patterns: Sequence[SuccessPattern], limit: int, chunks
 def stored(buffer: Any) -> dict[str, Any]:
     """What a buffer holds, array by array (R² records included where it has them)."""
     names = ("observations", "next_observations", "rewards", "dones", "timeouts", "steps_to_end", "raw_rewards")
-    out = {name: np.array(getattr(buffer, name)) for name in names if hasattr(buffer, name)}
+    out: dict[str, Any] = {}
+    for name in names:
+        value = getattr(buffer, name, None)
+        if isinstance(value, dict):  # a dict buffer: one array per key
+            out.update({f"{name}[{k}]": np.array(v) for k, v in value.items()})
+        elif value is not None:
+            out[name] = np.array(value)
     out["pos"], out["full"] = buffer.pos, buffer.full
     return out
 
