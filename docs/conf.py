@@ -21,7 +21,7 @@ import r2wrap  # noqa: E402
 
 project = "r2wrap"
 author = "r2wrap contributors"
-copyright = "r2wrap contributors"  # noqa: A001
+copyright = "r2wrap contributors"
 release = version = r2wrap.__version__
 
 sys.path.insert(0, str(DOCS / "_ext"))
@@ -84,3 +84,17 @@ nitpick_ignore_regex = [
     (r"py:.*", rf"({'|'.join(_THIRD_PARTY)})(\..*)?"),
     (r"py:class", r"(ArrayLike|NDArray|Path|Callable|Iterable|Iterator|Mapping|Sequence|Any|ObsType|ActType)"),
 ]
+
+
+# --- the changelog page -----------------------------------------------------------------------
+CHANGELOG = ROOT / "CHANGELOG.md"
+
+
+def _changelog_source(app: object, docname: str, source: list[str]) -> None:
+    """``changelog`` includes the repository's CHANGELOG.md; without one it says so instead of failing."""
+    if docname == "changelog" and not CHANGELOG.exists():
+        source[0] = "# Changelog\n\nNo changes have been recorded yet.\n"
+
+
+def setup(app: object) -> None:
+    app.connect("source-read", _changelog_source)  # type: ignore[attr-defined]

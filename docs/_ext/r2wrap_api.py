@@ -37,7 +37,7 @@ def import_object(path: str) -> tuple[bool, Any]:
     for cut in range(len(parts), 0, -1):
         try:
             obj: Any = importlib.import_module(".".join(parts[:cut]))
-        except Exception:  # noqa: BLE001 - an optional extra or a non-module prefix
+        except Exception:
             continue
         try:
             for attr in parts[cut:]:
@@ -88,7 +88,7 @@ def _submodule_attr(module: str, name: str) -> tuple[bool, Any]:
     for info in pkgutil.walk_packages(mod.__path__, prefix=f"{module}."):
         try:
             sub = importlib.import_module(info.name)
-        except Exception:  # noqa: BLE001 - an optional extra that is not installed
+        except Exception:
             continue
         if hasattr(sub, name):
             return True, getattr(sub, name)
@@ -127,7 +127,7 @@ def _attr_docs() -> dict[tuple[str, int], list[str]]:
         try:
             module = importlib.import_module(info.name)
             docs = ModuleAnalyzer.for_module(info.name).find_attr_docs()
-        except Exception:  # noqa: BLE001 - an optional extra that is not installed
+        except Exception:
             continue
         for (scope, attr), lines in docs.items():
             if scope == "" and hasattr(module, attr):

@@ -14,11 +14,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
-from r2wrap import BonusSchedule, max_bonus, no_delay_bonus, relabel_rewards  # noqa: E402
+from r2wrap import BonusSchedule, max_bonus, no_delay_bonus, relabel_rewards
 
 OUT = Path(__file__).resolve().parents[1] / "_static"
 R, L, GAMMA = 100.0, 5, 0.95
@@ -100,8 +100,10 @@ def delay() -> Figure:
     """The value of succeeding after n steps, with the bonus at eq. (1)'s bound and at R·(1 − γ)."""
     fig, ax = _figure(7.5, 3.2)
     n = np.arange(1, L + 2)
-    for b, color, label in [(B, BONUS, f"b = {B:.1f} (eq. (1))"), (no_delay_bonus(R, GAMMA), FINAL,
-                                                                  f"b = {no_delay_bonus(R, GAMMA):.1f} = R·(1 − γ)")]:
+    for b, color, label in [
+        (B, BONUS, f"b = {B:.1f} (eq. (1))"),
+        (no_delay_bonus(R, GAMMA), FINAL, f"b = {no_delay_bonus(R, GAMMA):.1f} = R·(1 − γ)"),
+    ]:
         value = b * (1 - GAMMA ** (n - 1)) / (1 - GAMMA) + GAMMA ** (n - 1) * R
         ax.plot(n, value, marker="o", color=color, label=label)
     ax.axhline(R, color=MUTED, lw=1)
