@@ -76,7 +76,7 @@ def test_missing_gamma_error_shows_the_replay_buffer_kwargs_to_write() -> None:
     message = str(info.value)
     assert "R2ReplayBuffer needs `gamma`" in message
     assert "replay_buffer_kwargs=dict(horizon=3, gamma=<the model's gamma>)" in message
-    with pytest.raises(MissingGammaError, match=r"n-step discount.*dict\(horizon=5, n_steps=3, gamma="):
+    with pytest.raises(MissingGammaError, match=r"n-step discount.*dict\(horizon=5, bonus=1.0, n_steps=3, gamma="):
         R2NStepReplayBuffer(10, OBS, ACT, bonus=1.0, n_steps=3)
 
 

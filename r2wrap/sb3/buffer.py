@@ -74,7 +74,13 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         nstep = isinstance(self, NStepReplayBuffer)
         if gamma is not None or nstep or (bonus is None and schedule is None):
             why = "its n-step discount" if nstep else "the default bonus of eq. (1) (or pass `bonus=`)"
-            options = {"horizon": horizon, **({"n_steps": kwargs["n_steps"]} if "n_steps" in kwargs else {})}
+            given = {"bonus": bonus, "success_reward": success_reward, "mode": mode, "schedule_kwargs": schedule_kwargs}
+            options = {
+                **getattr(self, "_given_options", {}),  # a mixin's before this one (the demo mix's)
+                "horizon": horizon,
+                **{k: v for k, v in given.items() if v not in (None, 100.0, "add")},
+                **{k: kwargs[k] for k in ("n_steps", "handle_timeout_termination") if k in kwargs},
+            }
             gamma = require_gamma(gamma, type(self).__name__, why, options)
         if nstep:
             kwargs["gamma"] = gamma  # the n-step discount and the bound's gamma are the learner's one gamma

@@ -170,6 +170,8 @@ class DemoMixMixin:
             raise InvalidParameterError(
                 f"`demo_options` should be a dict of add_demonstrations options. Received {demo_options!r}"
             )
+        # what the user wrote, for an error of the parent buffer's that shows the kwargs to write
+        self._given_options = {"demo_fraction": demo_fraction, **({} if demos is None else {"demos": demos})}
         super().__init__(  # type: ignore[call-arg]
             buffer_size,
             observation_space,
@@ -179,6 +181,7 @@ class DemoMixMixin:
             optimize_memory_usage=optimize_memory_usage,
             **kwargs,
         )
+        del self._given_options  # only for that message: the demos are not kept twice
         self.demo_buffer_size = demo_buffer_size
         self.demo_buffer: ReplayBuffer | None = None
         self._store_kwargs = {k: v for k, v in kwargs.items() if k not in _SCHEDULE_KEYS}
@@ -318,7 +321,7 @@ class DemoMixNStepReplayBuffer(DemoMixMixin, EpisodeBoundaryMixin, NStepReplayBu
     """
 
     def __init__(self, *args: Any, gamma: float | None = None, **kwargs: Any) -> None:
-        options = {k: kwargs[k] for k in ("demo_fraction", "n_steps") if k in kwargs}
+        options: dict[str, Any] = {k: kwargs[k] for k in ("demo_fraction", "demos", "n_steps") if k in kwargs}
         gamma = require_gamma(gamma, type(self).__name__, "its n-step discount", options)
         super().__init__(*args, gamma=gamma, **kwargs)
 
