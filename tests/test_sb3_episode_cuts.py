@@ -214,3 +214,27 @@ def test_plain_buffer_without_timeouts_gets_a_terminal_cut() -> None:
     buf.add(z, z, np.zeros((1, 1)), np.zeros(1), np.array([False]), [{}])
     assert abandon_episodes(buf).tolist() == [0]
     assert buf.dones[0, 0] == 1 and buf.timeouts[0, 0] == 0  # SB3 rewrites dones, never timeouts, here
+
+
+class CuttingSAC(SAC):
+    """A learner that cuts in its own ``_setup_learn``, where SB3 decides to reset the envs."""
+
+    def _setup_learn(self, total_timesteps: int, callback: Any = None, reset_num_timesteps: bool = True,
+                     tb_log_name: str = "run", progress_bar: bool = False) -> Any:  # fmt: skip
+        from r2wrap.sb3.boundaries import abandon_at_learn_start
+
+        abandon_at_learn_start(self, reset_num_timesteps or self._last_obs is None)
+        return super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+
+
+def test_a_learner_cuts_where_sb3_resets_the_envs() -> None:
+    venv = vec_env([4], limit=10)
+    model = CuttingSAC("MlpPolicy", venv, gamma=GAMMA, learning_starts=10**6, policy_kwargs={"net_arch": [4]},
+                       replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs={"gamma": GAMMA, **R2_KW})  # fmt: skip
+    model.learn(2)
+    model.learn(1, reset_num_timesteps=False)  # continues: no cut
+    model.learn(4)  # resets: the episode of rows 0-2 is abandoned
+    buf = model.replay_buffer
+    np.testing.assert_array_equal(buf.dones[:7, 0], [0, 0, 1, 0, 0, 0, 1])
+    np.testing.assert_array_equal(buf.timeouts[:7, 0], [0, 0, 1, 0, 0, 0, 0])
+    assert assert_relabelled(buf, env=venv, horizon=2, bonus=5.0).abandoned == 1

@@ -11,7 +11,8 @@ Episodes are cut where the reset is known, never guessed from the data:
 - **SB3's** ``learn()`` resets the envs when ``reset_num_timesteps=True`` (its default) or when
   ``model._last_obs`` is None (after ``load`` or ``set_env``); ``OffPolicyAlgorithm._setup_learn``.
   :class:`r2wrap.sb3.R2Callback` and :class:`r2wrap.sb3.EpisodeCutCallback` decide at training
-  start (:func:`learn_resets_envs`) and cut then.
+  start (:func:`learn_resets_envs`) and cut then; a learner's own ``_setup_learn`` can decide
+  exactly as SB3 does (:func:`abandon_at_learn_start`).
 - **r2wrap's trainer** cuts when a resume cannot put the env back where its checkpoint stopped.
 - **You**, in a loop of your own or between two ``learn()`` calls without one of those callbacks:
   ``buffer.abandon_episodes()`` (or :func:`abandon_episodes` on any SB3 buffer) right after
@@ -29,9 +30,11 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
+from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
 __all__ = [
     "EpisodeBoundaryMixin",
+    "abandon_at_learn_start",
     "abandon_episodes",
     "broken_episodes",
     "learn_resets_envs",
@@ -169,6 +172,22 @@ def learn_resets_envs(model: Any, reset_num_timesteps: bool) -> bool:
     if reset_num_timesteps:
         return True
     return getattr(model, OBS_AT_END, None) is not getattr(model, "_last_obs", None)
+
+
+def abandon_at_learn_start(model: Any, reset: bool) -> np.ndarray:
+    """Cut the model's running episodes if ``reset``: the envs are (about to be) reset by ``learn()``.
+
+    Note:
+        For a learner of your own, in its ``_setup_learn`` before SB3's: SB3 resets the envs when
+        ``reset_num_timesteps or self._last_obs is None``, so ``abandon_at_learn_start(self,
+        reset_num_timesteps or self._last_obs is None)`` decides exactly where SB3 does. The callbacks
+        call it at training start with :func:`learn_resets_envs`. ``HerReplayBuffer`` keeps its own
+        episode records and is left alone.
+    """
+    buf = getattr(model, "replay_buffer", None)
+    if not reset or not isinstance(buf, ReplayBuffer) or isinstance(buf, HerReplayBuffer):
+        return _NONE
+    return abandon_episodes(buf)
 
 
 def remember_training_end(model: Any) -> None:

@@ -13,7 +13,6 @@ import numpy as np
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
 from r2wrap.bound import check_bonus, max_bonus, validate_bonus, validate_horizon, validate_success_reward
 from r2wrap.episodes import make_schedule
@@ -21,7 +20,7 @@ from r2wrap.errors import InvalidParameterError, ScheduleConflictError
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.sb3._gamma import check_buffer_gamma
 from r2wrap.sb3._success import step_end
-from r2wrap.sb3.boundaries import abandon_episodes, learn_resets_envs, remember_training_end
+from r2wrap.sb3.boundaries import abandon_at_learn_start, learn_resets_envs, remember_training_end
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.schedule import BonusSchedule
 
@@ -48,10 +47,7 @@ class _LearnStart(BaseCallback):
         model = self.model
         check_buffer_gamma(model)
         reset = learn_resets_envs(model, bool(self.locals.get("reset_num_timesteps", True)))
-        buf = getattr(model, "replay_buffer", None)
-        # HER keeps its own episode records (and truncates its last one itself)
-        if reset and isinstance(buf, ReplayBuffer) and not isinstance(buf, HerReplayBuffer):
-            abandon_episodes(buf)
+        abandon_at_learn_start(model, reset)  # HER's buffer keeps its own episode records
         return reset
 
     def _on_training_end(self) -> None:
