@@ -2,7 +2,7 @@
 # button-press-v3, against the horizon L (b at the bound of eq. (1) for each L) and against the
 # bonus b in multiples of the bound at L = 5 (1.5x is above the bound: allow_above_bound).
 #   r2wrap bench run benchmarks/figure2.yaml --jobs 1 --out runs/figure2
-#   r2wrap bench report runs/figure2 --figure2
+#   r2wrap bench report runs/figure2 --figure2 --csv benchmarks/results/figure2/results.csv
 # 8 settings x 3 seeds = 24 runs (L = 5 at the bound is shared by both sweeps).
 name: figure2
 tasks: [metaworld/button-press-v3]
@@ -12,6 +12,7 @@ seeds: [0, 1, 2]
 # one evaluation episode costs ~0.4 s while the policy fails (150 steps), training ~110 steps/s,
 # so 8000 steps + 9 evaluations x 30 episodes is ~3 minutes per run. 30 episodes resolve .5 and .9
 # (a 95 % interval of about +-.1 at .9), not .90 from .95.
+recipe: paper             # the authors' settings (the runs predate the recipes; they trained with these)
 steps: 8000
 demos: auto               # the shipped 100 scripted-expert episodes
 eval_every: 1000

@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 
+from r2wrap.baselines.registry import METHODS
 from r2wrap.bench.grid import expand_grid, load_grid, run_name
 from r2wrap.bound import max_bonus
 from r2wrap.errors import InvalidParameterError
@@ -78,17 +79,51 @@ def test_sweep_union_shares_the_common_point_and_bonus_scale_is_times_the_bound(
     assert grid.runs[0].name == "metaworld-button-press-v3/r2-horizon1-bonus_scale1-seed0"
 
 
-def test_table1_grid_has_every_task_at_the_budget_of_benchmarks_table1_py() -> None:
-    from tests._scripts import load_benchmark
-
-    queue = load_benchmark("table1")
+def test_table1_grid_runs_every_task_at_its_budget_on_the_papers_settings() -> None:
     grid = load_grid(ROOT / "benchmarks" / "table1.yaml")
     budgets = {r.task: r.steps for r in grid.runs}
-    assert budgets == {queue.env_id(t): queue.BUDGETS[t] for t in queue.TABLE1_TASKS}
-    assert budgets["metaworld/reach-v3"] == 25000 and budgets["pybullet/slide-block-v0"] == 15000
-    assert sorted({r.method for r in grid.runs}) == sorted(queue.METHODS)
+    assert budgets == {
+        "metaworld/reach-v3": 25000,
+        "metaworld/button-press-v3": 25000,
+        "metaworld/drawer-close-v3": 15000,
+        "metaworld/sweep-into-v3": 50000,
+        **{f"pybullet/{t}-v0": 15000 for t in ("reach-target", "push-button", "flip-switch", "slide-block")},
+    }
+    assert sorted({r.method for r in grid.runs}) == sorted(METHODS)
     assert len(grid.runs) == 8 * 10 * 3
-    assert {(r.config["eval_every"], r.config["eval_episodes"]) for r in grid.runs} == {(2500, 50)}
+    assert {(r.config["eval_every"], r.config["eval_episodes"], r.config["recipe"]) for r in grid.runs} == {
+        (2500, 50, "paper")
+    }
+    names = {r.name for r in grid.runs}
+    assert {"reach-v3/r2-seed0", "pybullet-slide-block-v0/sac-seed2"} <= names  # the committed folders' names
+    assert all(r.config["env_options"] == {} for r in grid.runs)  # the paper's raw observations
+
+
+def test_a_labelled_row_has_its_method_settings_tasks_seeds_and_folder() -> None:
+    grid = expand_grid(
+        {
+            "tasks": {TAGGED: {"folder": "tagged", "steps": 40}, "metaworld/reach-v3": {"seeds": [2]}},
+            "methods": {
+                "r2": {},
+                "r2-ln-100": {"method": "r2", "critic_layer_norm": True, "steps": 100, "tasks": [TAGGED]},
+                "sac-few": {"method": "sac", "seeds": {"metaworld/reach-v3": [0, 1]}},
+            },
+            "seeds": [0],
+        }
+    )
+    runs = {r.name: r for r in grid.runs}
+    assert sorted(runs) == [
+        "metaworld-reach-v3/r2-seed2",
+        "metaworld-reach-v3/sac-few-seed0",
+        "metaworld-reach-v3/sac-few-seed1",
+        "tagged/r2-ln-100-seed0",
+        "tagged/r2-seed0",
+    ]
+    labelled = runs["tagged/r2-ln-100-seed0"]
+    assert (labelled.method, labelled.row, labelled.steps, labelled.settings) == ("r2", "r2-ln-100", 100, {})
+    assert labelled.config["hyper"]["critic_layer_norm"] is True and runs["tagged/r2-seed0"].steps == 40
+    assert runs["tagged/r2-seed0"].row == "r2" and runs["metaworld-reach-v3/sac-few-seed0"].config["demos"] is None
+    assert [r.seed for r in grid.runs] == [0, 0, 0, 1, 2]  # seed-major over every entry's seeds
 
 
 def test_run_names_are_path_safe_and_name_only_swept_settings() -> None:
@@ -123,6 +158,14 @@ def test_run_names_are_path_safe_and_name_only_swept_settings() -> None:
         (_grid(set={"bonus": 3}, sweep={"bonus_scale": [1]}), "set `bonus` or `bonus_scale`, not both"),
         (_grid(name=""), "`name` should be a non-empty string"),
         (_grid(set={"hyper": 3}), "`hyper` should be a mapping"),
+        (_grid(methods={"x": {"method": "ddpg"}}), r"unknown method\(s\) \['ddpg'\]"),
+        (_grid(methods={"a/b": {"method": "r2"}}), "the row name `a/b` should be letters, digits"),
+        (_grid(methods={"r2x": {"method": "r2", "tasks": ["nope"]}}), r"`methods.r2x.tasks` names \['nope'\], not among"),
+        (_grid(methods={"r2x": {"method": "r2", "seeds": {"nope": [0]}}}), r"`methods.r2x.seeds` names \['nope'\]"),
+        (_grid(methods={"r2x": {"method": "r2", "seeds": {TAGGED: [0]}, "tasks": [TAGGED]}}), "keep one"),
+        (_grid(methods={"r2x": {"method": "r2", "seeds": [-1]}}), "`methods.r2x.seeds` should be a list of distinct"),
+        (_grid(tasks={TAGGED: {"folder": "a/b"}}), r"`tasks.r2wrap.testing.envs:TaggedEnv.folder` should be a folder"),
+        (_grid(recipe="fast"), "`recipe` should be one of best, paper"),
     ],
 )
 def test_bad_grids_name_the_key_and_what_is_valid(grid: dict[str, Any], message: str) -> None:
@@ -168,25 +211,3 @@ def test_cli_list_shows_each_run_and_its_state(tmp_path: Path, capsys: pytest.Ca
         "new        r2wrap.testing.envs-TaggedEnv/r2-seed1  (20000 steps)",
         f"2 runs under {tmp_path / 'out'}",
     ]
-
-
-def test_table1_steps_sets_another_budget_and_needs_a_tag(capsys: pytest.CaptureFixture[str]) -> None:
-    from tests._scripts import load_benchmark
-
-    queue = load_benchmark("table1")
-    argv = ["--tasks", "assembly-v3", "--methods", "stir2", "--seeds", "0", "--list"]
-    assert queue.main([*argv, "--steps", "100000", "--tag=-test-100k"]) == 0
-    assert capsys.readouterr().out.split() == [
-        "queued",
-        "assembly-v3",
-        "stir2-test-100k",
-        "seed",
-        "0",
-        "(100000",
-        "steps)",
-    ]
-    assert queue.main(argv) == 0
-    assert "(25000 steps)" in capsys.readouterr().out
-    with pytest.raises(SystemExit):
-        queue.main([*argv, "--steps", "100000"])
-    assert "--steps should be >= 1 and come with a --tag" in capsys.readouterr().err

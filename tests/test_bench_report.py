@@ -174,5 +174,5 @@ def test_report_reads_any_folder_of_run_folders(tmp_path: Path) -> None:
     assert main(["bench", "report", str(tmp_path), "--reps", "50", "--baseline", "sac"]) == 0
     table = (tmp_path / "table1.md").read_text()
     assert "| sac | 0.00 ± 0.00 / 0 ± 0 (1) |" in table and "| r2 | 1.00 ± 0.00 / 3000 ± 0 (1) |" in table
-    assert "| sac variant=fixedgoal | 0.00 ± 0.00 / 0 ± 0 (1) |" in table  # a tagged recipe keeps its own row
+    assert "| sac-fixedgoal | 0.00 ± 0.00 / 0 ± 0 (1) |" in table  # a labelled recipe keeps its own row
     assert "P(better than sac)" in (tmp_path / "aggregate.md").read_text()

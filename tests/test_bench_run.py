@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -21,7 +22,9 @@ from r2wrap.errors import InvalidParameterError
 pytest.importorskip("stable_baselines3")
 
 from r2wrap.bench.grid import expand_grid
+from r2wrap.bench.results import TIMING_COLUMNS
 from r2wrap.bench.runner import run_grid
+from r2wrap.bench.tidy import code_commit
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -82,7 +85,8 @@ def _rows(path: Path) -> list[dict[str, str]]:
     with open(path) as f:
         rows = list(csv.DictReader(f))
     for r in rows:
-        r.pop("eval_seconds")  # the only column that measures time
+        for column in TIMING_COLUMNS:  # the columns that measure time
+            r.pop(column)
     return rows
 
 
@@ -109,9 +113,12 @@ def test_local_grid_writes_one_folder_per_run_and_results(local_grid: Path) -> N
     assert names == [f"test_bench_run-CoinEnv/r2-horizon{h}-seed{s}" for h in (1, 2) for s in (0, 1)]
     rows = _rows(local_grid / "results.csv")
     assert len(rows) == 4 * 3  # 4 runs × evaluations at 0, 20, 40
-    assert {(r["horizon"], r["seed"], r["step"]) for r in rows} == {
-        (h, s, st) for h in "12" for s in "01" for st in ("0", "20", "40")
+    assert {(json.loads(r["swept"])["horizon"], r["seed"], r["step"]) for r in rows} == {
+        (h, s, st) for h in (1, 2) for s in "01" for st in ("0", "20", "40")
     }
+    # each finished run's source.txt names the commit of the code that ran it (+dirty: with changes)
+    assert all(re.fullmatch(r"[0-9a-f]{40}(\+dirty)?|r2wrap .+", r["commit"]) for r in rows), rows[0]["commit"]
+    assert code_commit().split("+")[0] == rows[0]["commit"].split("+")[0]
     config = (local_grid / "test_bench_run-CoinEnv/r2-horizon2-seed1/config.yaml").read_text()
     assert "horizon: 2" in config and "threads: 1" in config
     status = json.loads((local_grid / "bench-status.json").read_text())
@@ -123,6 +130,23 @@ def test_rerun_keeps_every_finished_run(local_grid: Path, pool: Any) -> None:
     outcome = run_grid(expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lambda _m: None)
     assert len(outcome.skipped) == 4 and not outcome.done
     assert {p: p.stat().st_mtime_ns for p in local_grid.rglob("summary.json")} == before
+
+
+def test_finished_runs_merge_into_a_results_table_kept_elsewhere(local_grid: Path, pool: Any, tmp_path: Path) -> None:
+    from r2wrap.bench.results import RunRecord
+    from r2wrap.bench.tidy import read_results_csv, write_results_csv
+
+    table = tmp_path / "kept" / "results.csv"
+    other = RunRecord("elsewhere/sac-seed0", "t", "sac", 0, {}, [{"step": "0", "success_rate": "0.5"}], True)
+    write_results_csv(table, [other])
+    lines: list[str] = []
+    outcome = run_grid(expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lines.append, results_csv=table)
+    assert len(outcome.skipped) == 4 and f"{table}: 4 runs added, 0 replaced" in lines
+    kept = read_results_csv(table)
+    assert [r.name for r in kept][0] == "elsewhere/sac-seed0" and len(kept) == 5
+    assert _rows(table)[1:] == _rows(local_grid / "results.csv")  # the grid's rows, as its own table has them
+    run_grid(expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lines.append, results_csv=table)
+    assert lines[-2] == f"{table}: 0 runs added, 4 replaced" and len(read_results_csv(table)) == 5
 
 
 def test_a_folder_holding_other_settings_is_refused_not_overwritten(local_grid: Path, pool: Any) -> None:

@@ -4,8 +4,9 @@ The format (every key but ``tasks`` and ``methods`` is optional)::
 
     name: figure2                      # a label for the grid
     tasks: [metaworld/button-press-v3]  # or a mapping task -> its own settings (steps, demos, ...)
-    methods: [r2]                       # or a mapping method -> its own settings
+    methods: [r2]                       # or a mapping method (or row) -> its own settings
     seeds: [0, 1, 2]
+    recipe: paper                       # whose defaults (r2wrap train's --recipe; default best)
     steps: 8000
     demos: auto                         # auto: the task's shipped expert dataset (none for sac); none; an id
     demo_episodes: 10                   # the first N demo episodes only
@@ -19,6 +20,13 @@ The format (every key but ``tasks`` and ``methods`` is optional)::
 
 A list in ``sweep`` is the values to sweep (a list-valued setting such as ``net_arch`` is written as a
 list of lists); a scalar fixes the setting for that product.
+
+**Rows, folders and where a row runs.** An entry of ``methods`` that names a ``method`` is a row of
+its own under the entry's name (a labelled recipe: ``r2-rel-ln: {method: r2, critic_layer_norm: true,
+env.relative_features: true}``); its runs go to ``<row>-seed<seed>``. An entry may also give its own
+``seeds`` and, under ``methods``, the ``tasks`` it runs on (a subset of the grid's); an entry of
+``tasks`` may give its ``folder`` (the name of the task's folder, default the task id made file-safe)
+and ``seeds``. A run of task T and method entry M has M's seeds, else T's, else the grid's.
 
 **Which value wins.** A setting can be spelled several ways: a learner setting as ``learning_rate``,
 ``hyper.learning_rate`` or inside ``hyper: {learning_rate: ...}``; an env option as ``env.x``,
@@ -53,6 +61,7 @@ GRID_KEYS: tuple[str, ...] = (
     "tasks",
     "methods",
     "seeds",
+    "recipe",
     "steps",
     "demos",
     "demo_episodes",
@@ -74,7 +83,10 @@ _RESERVED = {
     "progress": "the grid shows one progress display",
     "threads": "each job runs on one torch thread",
 }
-_OPTIONS = ("steps", "demos", "demo_episodes", "eval_every", "eval_episodes", "eval_seed", "checkpoint_every")
+_OPTIONS = ("recipe", "steps", "demos", "demo_episodes", "eval_every", "eval_episodes", "eval_seed")
+_OPTIONS += ("checkpoint_every",)
+# The keys of a `tasks` or `methods` entry that place its runs rather than set what they train with.
+_OWN = {"tasks": ("folder", "seeds"), "methods": ("method", "seeds", "tasks")}
 
 
 @dataclass(frozen=True)
@@ -83,9 +95,9 @@ class RunSpec:
 
     Note:
         ``name`` is the run folder's path relative to the grid's folder,
-        ``<task>/<method>[-<setting><value>...]-seed<seed>``, naming only the swept settings (a
+        ``<task folder>/<row>[-<setting><value>...]-seed<seed>``, naming only the swept settings (a
         learner setting by its bare name, ``learning_rate``, an env option as ``env.<key>``, however
-        the sweep spells them).
+        the sweep spells them). ``row`` is the method, or the name of a labelled recipe.
         ``config`` holds every option except ``run_dir`` (the driver adds it), so a grid moved to
         another folder names the same runs.
     """
@@ -96,6 +108,11 @@ class RunSpec:
     seed: int
     settings: dict[str, Any]
     config: dict[str, Any]
+    row: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.row:
+            object.__setattr__(self, "row", self.method)
 
     @property
     def steps(self) -> int:
@@ -159,9 +176,21 @@ def expand_grid(data: Mapping[str, Any], *, default_name: str = "grid") -> Grid:
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name:
         raise InvalidParameterError(f"grid: `name` should be a non-empty string. Received {name!r}")
-    tasks = {t: _canonical(f"tasks.{t}", s) for t, s in _named_mapping("tasks", data.get("tasks")).items()}
-    methods = {m: _canonical(f"methods.{m}", s) for m, s in _named_mapping("methods", data.get("methods")).items()}
-    seeds = _seeds(data.get("seeds", [0]))
+    task_entries = _named_mapping("tasks", data.get("tasks"))
+    method_entries = _named_mapping("methods", data.get("methods"))
+    tasks = {t: _canonical(f"tasks.{t}", s) for t, (_, s) in task_entries.items()}
+    methods = {m: _canonical(f"methods.{m}", s) for m, (_, s) in method_entries.items()}
+    seeds = _seeds("seeds", data.get("seeds", [0]))
+    folders = {t: _folder(t, own.get("folder")) for t, (own, _) in task_entries.items()}
+    method_of = {m: _method_of(m, own.get("method")) for m, (own, _) in method_entries.items()}
+    seeds_of: dict[tuple[str, str], list[int]] = {}
+    for m, (mo, _) in method_entries.items():
+        placed = _placement(m, mo, tasks)
+        for t, (to, _) in task_entries.items():
+            if t in placed:
+                own = placed[t]
+                seeds_of[(t, m)] = own if own is not None else _seeds(f"tasks.{t}.seeds", to.get("seeds", seeds))
+    every_seed = sorted({s for pair in seeds_of.values() for s in pair})
     base: dict[str, Any] = {k: data[k] for k in _OPTIONS if k in data}
     base.update(_canonical("set", _settings("set", data.get("set"))))
     sweeps = _sweeps(data.get("sweep"))
@@ -172,17 +201,20 @@ def expand_grid(data: Mapping[str, Any], *, default_name: str = "grid") -> Grid:
 
     from r2wrap.baselines import METHODS
 
-    bad = [m for m in methods if m not in METHODS]
+    bad = [m for m in method_of.values() if m not in METHODS]
     if bad:
         raise InvalidParameterError(f"grid: unknown method(s) {bad} under `methods`; valid: {', '.join(METHODS)}")
     runs: dict[str, RunSpec] = {}
     # seed-major: every setting's first seed finishes before any second seed starts, so a grid
     # stopped half-way already covers all of it
-    for seed in seeds:
+    for seed in every_seed:
         for task, task_set in tasks.items():
-            for method, method_set in methods.items():
+            for label, method_set in methods.items():
+                if seed not in seeds_of.get((task, label), ()):
+                    continue
                 for values in combos:
-                    spec = _spec(task, method, seed, {**base, **task_set, **method_set}, values, swept)
+                    fixed = {**base, **task_set, **method_set}
+                    spec = _spec(task, method_of[label], seed, fixed, values, swept, label, folders[task])
                     old = runs.get(spec.name)
                     if old is not None and old.config != spec.config:
                         raise InvalidParameterError(
@@ -193,22 +225,25 @@ def expand_grid(data: Mapping[str, Any], *, default_name: str = "grid") -> Grid:
     return Grid(name, list(runs.values()), swept)
 
 
-def run_name(task: str, method: str, seed: int, settings: Mapping[str, Any]) -> str:
-    """The run folder of one run, relative to the grid's folder.
+def run_name(task: str, method: str, seed: int, settings: Mapping[str, Any], folder: str | None = None) -> str:
+    """The run folder of one run, relative to the grid's folder (``method``: the method, or a row's name).
 
     Example:
         >>> run_name("metaworld/button-press-v3", "r2", 0, {"horizon": 5, "bonus_scale": 0.25})
         'metaworld-button-press-v3/r2-horizon5-bonus_scale0.25-seed0'
         >>> run_name("metaworld/reach-v3", "sac", 2, {"net_arch": [256, 256]})
         'metaworld-reach-v3/sac-net_arch256x256-seed2'
+        >>> run_name("metaworld/reach-v3", "r2-rel-ln", 0, {}, folder="reach-v3")
+        'reach-v3/r2-rel-ln-seed0'
     """
     parts = [method, *(f"{_safe(k)}{_slug(v)}" for k, v in settings.items()), f"seed{seed}"]
-    return f"{_safe(task)}/{'-'.join(parts)}"
+    return f"{folder or _safe(task)}/{'-'.join(parts)}"
 
 
 # ---------------------------------------------------------------------------------------------- parsing
-def _named_mapping(key: str, value: Any) -> dict[str, dict[str, Any]]:
-    """``[a, b]`` or ``{a: {settings}, b: null}`` as ``{a: {...}, b: {}}``."""
+def _named_mapping(key: str, value: Any) -> dict[str, tuple[dict[str, Any], dict[str, Any]]]:
+    """``[a, b]`` or ``{a: {settings}, b: null}`` as ``{a: (own, settings), b: ({}, {})}``, where ``own`` holds
+    the entry's keys that place its runs (:data:`_OWN`: ``folder``, ``method``, ``seeds``, ``tasks``)."""
     if isinstance(value, str):
         value = [value]
     if isinstance(value, Sequence) and not isinstance(value, str):
@@ -216,13 +251,15 @@ def _named_mapping(key: str, value: Any) -> dict[str, dict[str, Any]]:
             raise InvalidParameterError(
                 f"grid: `{key}` should be a non-empty list of distinct names. Received {value!r}"
             )
-        return {v: {} for v in value}
+        return {v: ({}, {}) for v in value}
     if isinstance(value, Mapping) and value:
         out = {}
         for name, settings in value.items():
             if not isinstance(name, str) or not name:
                 raise InvalidParameterError(f"grid: `{key}` should be keyed by names. Received {name!r}")
-            out[name] = _settings(f"{key}.{name}", settings)
+            rest = dict(settings) if isinstance(settings, Mapping) else settings
+            own = {k: rest.pop(k) for k in _OWN[key] if isinstance(rest, dict) and k in rest}
+            out[name] = (own, _settings(f"{key}.{name}", rest))
         return out
     raise InvalidParameterError(
         f"grid: `{key}` should be a non-empty list of names, or a mapping of names to their settings. "
@@ -230,13 +267,74 @@ def _named_mapping(key: str, value: Any) -> dict[str, dict[str, Any]]:
     )
 
 
-def _seeds(value: Any) -> list[int]:
+def _seeds(where: str, value: Any) -> list[int]:
     if isinstance(value, int) and not isinstance(value, bool):
         value = [value]
     ok = isinstance(value, list) and value and all(isinstance(s, int) and not isinstance(s, bool) for s in value)
     if not ok or min(value) < 0 or len(set(value)) != len(value):
-        raise InvalidParameterError(f"grid: `seeds` should be a list of distinct integers >= 0. Received {value!r}")
+        raise InvalidParameterError(f"grid: `{where}` should be a list of distinct integers >= 0. Received {value!r}")
     return list(value)
+
+
+def _folder(task: str, value: Any) -> str:
+    """A task entry's ``folder`` (default: the task id made file-safe), one path part."""
+    if value is None:
+        return _safe(task)
+    if not isinstance(value, str) or not value or _safe(value) != value:
+        raise InvalidParameterError(
+            f"grid: `tasks.{task}.folder` should be a folder name of letters, digits, `_`, `.` and `-`. "
+            f"Received {value!r}"
+        )
+    return value
+
+
+def _method_of(label: str, value: Any) -> str:
+    """The method of a ``methods`` entry: its ``method``, else the entry's name (then a method's name)."""
+    if value is None:
+        return label
+    if not isinstance(value, str) or not value:
+        raise InvalidParameterError(f"grid: `methods.{label}.method` should be a method's name. Received {value!r}")
+    if _safe(label) != label or label.startswith("."):
+        raise InvalidParameterError(
+            f"grid: the row name `{label}` should be letters, digits, `_`, `.` and `-` (it names run folders)"
+        )
+    return value
+
+
+def _placement(label: str, own: Mapping[str, Any], tasks: Mapping[str, Any]) -> dict[str, list[int] | None]:
+    """Where a ``methods`` entry runs: task -> its seeds (None: the task's or the grid's).
+
+    Note:
+        ``tasks`` restricts the entry to some of the grid's tasks; ``seeds`` is a list for all of
+        them, or a mapping task -> seeds that says both where and on which seeds.
+
+    Example:
+        >>> _placement("r2-rel", {"seeds": {"a": [0, 1], "b": [0]}}, {"a": {}, "b": {}, "c": {}})
+        {'a': [0, 1], 'b': [0]}
+        >>> _placement("r2-rel", {"tasks": ["b"]}, {"a": {}, "b": {}})
+        {'b': None}
+    """
+    where = f"methods.{label}"
+    value, names = own.get("seeds"), own.get("tasks")
+    if isinstance(value, Mapping):
+        if names is not None:
+            raise InvalidParameterError(f"grid: `{where}` gives `tasks` and `seeds` by task: keep one")
+        _known_tasks(f"{where}.seeds", list(value), tasks)
+        return {t: _seeds(f"{where}.seeds.{t}", v) for t, v in value.items()}
+    if names is None:
+        names = list(tasks)
+    names = [names] if isinstance(names, str) else names
+    if not isinstance(names, list) or not names or not all(isinstance(t, str) for t in names):
+        raise InvalidParameterError(f"grid: `{where}.tasks` should be a list of task names. Received {names!r}")
+    _known_tasks(f"{where}.tasks", names, tasks)
+    chosen = None if value is None else _seeds(f"{where}.seeds", value)
+    return {t: chosen for t in names}
+
+
+def _known_tasks(where: str, names: Sequence[Any], tasks: Mapping[str, Any]) -> None:
+    unknown = [t for t in names if t not in tasks]
+    if unknown:
+        raise InvalidParameterError(f"grid: `{where}` names {unknown}, not among the grid's `tasks`: {', '.join(tasks)}")
 
 
 def _settings(where: str, value: Any) -> dict[str, Any]:
@@ -341,14 +439,23 @@ def _display(canon: str) -> str:
 
 
 # ---------------------------------------------------------------------------------------------- one run
-def _spec(task: str, method: str, seed: int, fixed: dict[str, Any], swept: dict[str, Any], order: list[str]) -> RunSpec:
+def _spec(
+    task: str,
+    method: str,
+    seed: int,
+    fixed: dict[str, Any],
+    swept: dict[str, Any],
+    order: list[str],
+    row: str,
+    folder: str,
+) -> RunSpec:
     """One run: ``fixed`` (the merged layers) and then ``swept``, both already in one key space."""
     from r2wrap.training.config import TrainConfig
 
     merged = {**fixed, **swept}  # the sweep last: the name's values are the values trained with
     named = {_display(k): v for k, v in swept.items()}
     settings = {k: named[k] for k in order if k in named}
-    where = f"run {task} {method} seed {seed} {settings}" if settings else f"run {task} {method} seed {seed}"
+    where = f"run {task} {row} seed {seed}" + (f" {settings}" if settings else "")
     values: dict[str, Any] = {"task": task, "method": method, "seed": seed, "hyper": {}, "env_options": {}}
     scale = merged.pop(BONUS_SCALE, None)
     for key, value in merged.items():
@@ -368,7 +475,7 @@ def _spec(task: str, method: str, seed: int, fixed: dict[str, Any], swept: dict[
         raise InvalidParameterError(f"grid: {exc} ({where})") from None
     config = cfg.to_dict()
     config.pop("run_dir")
-    return RunSpec(run_name(task, method, seed, settings), task, method, seed, settings, config)
+    return RunSpec(run_name(task, row, seed, settings, folder), task, method, seed, settings, config, row)
 
 
 def _demos(value: Any, task: str, method: str, where: str) -> str | None:

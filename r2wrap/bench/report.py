@@ -8,14 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from r2wrap.bench.results import (
-    collect_runs,
-    describe_failures,
-    final_scores,
-    results_table,
-    run_table,
-    table1,
-)
+from r2wrap.bench.results import describe_failures, final_scores, run_table, table1
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["Report", "write_report"]
@@ -41,17 +34,23 @@ def write_report(
     figure2: bool = False,
     reps: int | None = None,
     echo: Callable[[str], None] | None = None,
+    results_csv: str | Path | None = None,
+    merge: bool = False,
 ) -> Report:
     """Write the report of the grid folder ``root`` into it.
 
     Note:
-        Files: ``results.csv`` (one row per run and evaluation), ``table1.md`` (final success /
+        Files: ``results.csv`` (the tidy table, one row per run and evaluation:
+        :mod:`r2wrap.bench.tidy`), ``table1.md`` (final success /
         iterations to converge, mean ± std over seeds, per method and task; then every row beside the
         paper's Table 1 cell with the stability measure, :func:`r2wrap.bench.results.run_table`),
         ``curves-<task>.png``,
         ``aggregate.md`` (IQM and optimality gap over the tasks with stratified-bootstrap 95 % CIs,
         and P(improvement) of each group over ``baseline``, default the first group),
         ``aggregate.png`` and ``profiles.png``; with ``figure2``, ``figure2.png`` and ``figure2.csv``.
+        ``results_csv``: the tidy table is also written there, or with ``merge`` merged into it (its
+        other runs kept, those of the same name replaced), so that a results table kept elsewhere
+        gains the grid's runs.
 
     Raises:
         InvalidParameterError: ``root`` holds no run with a curve, or an unknown ``baseline``.
@@ -59,11 +58,12 @@ def write_report(
     from r2wrap.baselines.registry import METHODS
     from r2wrap.bench import aggregate as agg
     from r2wrap.bench import plots
+    from r2wrap.bench.tidy import read_runs, write_results_csv
     from r2wrap.training.run import atomic_write_text
 
     echo = echo or print
     base = Path(root)
-    records, swept = collect_runs(base)
+    records = read_runs(base)
     if not records:
         raise InvalidParameterError(f"`DIR` {str(root)!r} holds no run folder with a curve.csv")
     n = agg.REPS if reps is None else int(reps)
@@ -77,8 +77,12 @@ def write_report(
         raise InvalidParameterError(f"`--baseline` should be one of {groups}. Received {baseline!r}")
 
     path = base / "results.csv"
-    atomic_write_text(path, results_table(records, swept))
+    write_results_csv(path, records)
     rep.files.append(path)
+    if results_csv is not None:
+        added, replaced = write_results_csv(results_csv, records, merge=merge)
+        rep.files.append(Path(results_csv))
+        echo(f"{results_csv}: {added} runs added, {replaced} replaced")
 
     rep.table = table1(records)
     status = _status(base)

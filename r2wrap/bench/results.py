@@ -1,4 +1,4 @@
-"""The runs of a grid folder as rows: ``results.csv``, and the Table 1 cells computed from them.
+"""The runs of a grid folder read back, and the Table 1 cells computed from them.
 
 Everything here is plain numpy and csv, so the table can be checked by hand (see the tests).
 """
@@ -6,7 +6,6 @@ Everything here is plain numpy and csv, so the table can be checked by hand (see
 from __future__ import annotations
 
 import csv
-import io
 import itertools
 import json
 from collections.abc import Callable, Mapping, Sequence
@@ -21,7 +20,7 @@ from r2wrap.errors import InvalidParameterError
 __all__ = [
     "CONVERGE_TOL",
     "CONVERGE_WINDOW",
-    "RESULT_COLUMNS",
+    "CURVE_COLUMNS",
     "TIMING_COLUMNS",
     "FinalScores",
     "RunRecord",
@@ -35,19 +34,17 @@ __all__ = [
     "steps_to_threshold",
     "table1",
     "train_success",
-    "write_results_csv",
 ]
 
 #: The running mean over this many evaluations defines convergence ...
 CONVERGE_WINDOW = 3
 #: ... and it must stay within this of where it ends.
 CONVERGE_TOL = 0.05
-_CURVE: tuple[str, ...] = ("step", "success_rate", "successes", "episodes", "ci_low", "ci_high", "mean_return")
-_CURVE += ("mean_length", "bonus", "zeta", "eval_seconds", "train_success")
-#: The columns of ``results.csv`` after the run's own (run, task, method, seed, swept settings...).
-RESULT_COLUMNS: tuple[str, ...] = (*_CURVE, "complete")
+#: The columns of a run's ``curve.csv``, one row per evaluation (``r2wrap.training``'s evaluation).
+CURVE_COLUMNS: tuple[str, ...] = ("step", "success_rate", "successes", "episodes", "ci_low", "ci_high")
+CURVE_COLUMNS += ("mean_return", "mean_length", "bonus", "zeta", "eval_seconds", "train_success")
 #: Columns that measure time, so differ between two executions of the same runs.
-TIMING_COLUMNS: tuple[str, ...] = ("eval_seconds",)
+TIMING_COLUMNS: tuple[str, ...] = ("eval_seconds", "wall_time_s")
 
 
 def iterations_to_converge(
@@ -133,7 +130,17 @@ def stability(steps: Sequence[float], rates: Sequence[float], level: float = 0.9
 
 @dataclass
 class RunRecord:
-    """One run folder of a grid, read back."""
+    """One run of a grid, read back from its folder or from a tidy ``results.csv``.
+
+    Attributes:
+        name: the run folder, relative to the grid's folder.
+        task, method, seed: what ran.
+        settings: the grid's swept settings (the values the run's name gives).
+        curve: ``curve.csv``'s rows, values as written.
+        complete: the run reached its budget.
+        row: the row's name when it is not the method's (a labelled recipe: ``r2-rel-ln``).
+        info: the run's other columns of the tidy table (:mod:`r2wrap.bench.tidy`), as text.
+    """
 
     name: str
     task: str
@@ -142,6 +149,8 @@ class RunRecord:
     settings: dict[str, Any]
     curve: list[dict[str, str]] = field(default_factory=list)
     complete: bool = False
+    row: str = ""
+    info: dict[str, str] = field(default_factory=dict)
 
     @property
     def steps(self) -> list[int]:
@@ -155,9 +164,15 @@ class RunRecord:
 
     @property
     def group(self) -> str:
-        """The method and its swept settings: one column of the table, one line of a plot."""
+        """The row (the method, or a labelled recipe) and its swept settings: one line of a table or plot."""
         extra = " ".join(f"{k}={_fmt(v)}" for k, v in self.settings.items())
-        return f"{self.method} {extra}" if extra else self.method
+        base = self.row or self.method
+        return f"{base} {extra}" if extra else base
+
+    @property
+    def tagged(self) -> bool:
+        """True for a run with swept settings or a labelled recipe: not its method's plain row."""
+        return bool(self.settings) or self.row not in ("", self.method)
 
 
 def _fmt(value: Any) -> str:
@@ -189,6 +204,7 @@ def collect_runs(root: str | Path) -> tuple[list[RunRecord], list[str]]:
     for e in entries:
         folder = base / e["name"]
         rec = RunRecord(e["name"], e["task"], e["method"], int(e["seed"]), dict(e.get("settings") or {}))
+        rec.row = str(e.get("row") or "")
         try:
             with open(folder / "curve.csv") as f:
                 rec.curve = list(csv.DictReader(f))
@@ -214,45 +230,13 @@ def _discover(base: Path) -> list[dict[str, Any]]:
             continue
         method, seed = str(options.get("method", "?")), int(options.get("seed", 0))
         entry = {"name": str(cfg.parent.relative_to(base)), "task": options["task"], "method": method, "seed": seed}
-        # `<method>-<variant>-seed<N>` (a tagged recipe): the variant keeps its own row
+        # `<method>-<tag>-seed<N>` (a labelled recipe): the folder's name less the seed names its own row
         folder = cfg.parent.name
         head, tail = f"{method}-", f"-seed{seed}"
         if folder.startswith(head) and folder.endswith(tail) and len(folder) > len(head) + len(tail):
-            entry["settings"] = {"variant": folder[len(head) : -len(tail)]}
+            entry["row"] = folder[: -len(tail)]
         out.append(entry)
     return out
-
-
-def results_table(records: Sequence[RunRecord], swept: Sequence[str]) -> str:
-    """``results.csv`` as text: one row per run and evaluation, sorted by run name and step."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["run", "task", "method", "seed", *swept, *RESULT_COLUMNS])
-    for rec in sorted(records, key=lambda r: r.name):
-        for row in rec.curve:
-            values = [row.get(k, "") for k in _CURVE]
-            w.writerow(
-                [
-                    rec.name,
-                    rec.task,
-                    rec.method,
-                    rec.seed,
-                    *(rec.settings.get(k, "") for k in swept),
-                    *values,
-                    int(rec.complete),
-                ]
-            )
-    return buf.getvalue()
-
-
-def write_results_csv(root: str | Path) -> Path:
-    """Write ``results.csv`` in the grid folder ``root``; returns its path."""
-    from r2wrap.training.run import atomic_write_text
-
-    records, swept = collect_runs(root)
-    path = Path(root) / "results.csv"
-    atomic_write_text(path, results_table(records, swept))
-    return path
 
 
 def _groups(records: Sequence[RunRecord]) -> dict[tuple[str, str], list[RunRecord]]:
@@ -380,10 +364,15 @@ def describe_failures(status: Mapping[str, Mapping[str, Any]]) -> list[str]:
 
 
 def run_label(record: RunRecord) -> str:
-    """A run's row name: the method, ``<method>-<variant>`` for a tagged recipe (``stir2-ln-q10``), or
-    the method and its swept settings."""
-    variant = record.settings.get("variant") if set(record.settings) == {"variant"} else None
-    return f"{record.method}-{variant}" if variant else record.group
+    """A run's row name: the method, a labelled recipe (``stir2-ln-q10``), then any swept settings.
+
+    Example:
+        >>> run_label(RunRecord("t/stir2-ln-q10-seed0", "t", "stir2", 0, {}, row="stir2-ln-q10"))
+        'stir2-ln-q10'
+        >>> run_label(RunRecord("t/r2-horizon5-seed0", "t", "r2", 0, {"horizon": 5}))
+        'r2 horizon=5'
+    """
+    return record.group
 
 
 def _ordered(
@@ -425,7 +414,12 @@ def train_success(record: RunRecord) -> float | None:
 
 
 def run_table(
-    records: Sequence[RunRecord], *, order: Sequence[str] = (), tasks: Sequence[str] = (), level: float = 0.90
+    records: Sequence[RunRecord],
+    *,
+    order: Sequence[str] = (),
+    tasks: Sequence[str] = (),
+    level: float = 0.90,
+    commits: bool = False,
 ) -> str:
     """Every row of a grid (tagged recipes included) with the paper's cell and the stability measure.
 
@@ -435,7 +429,8 @@ def run_table(
         mean over the seeds that have it, "–" if none); the paper's Table 1 cell
         (:func:`r2wrap.bench.paper.paper_cell`, plain methods only); each seed's final; and each seed's
         :func:`stability` (the first step at ``level`` and the largest drop after it). ``*`` marks a row
-        with an unfinished run.
+        with an unfinished run. With ``commits``, a last column names the commits its runs ran at
+        (the tidy table's ``commit``, in ``info``).
 
     Example:
         >>> curve = [{"step": str(s), "success_rate": str(v)} for s, v in [(0, 0), (2500, .95), (5000, .8)]]
@@ -446,8 +441,8 @@ def run_table(
 
     lines = [
         "| task | method | final ± std / converge (seeds) | last-3 mean | training success | paper | per-seed final "
-        f"| per seed: first ≥ {level:.2f} / largest drop after |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| per seed: first ≥ {level:.2f} / largest drop after |" + (" ran at |" if commits else ""),
+        "|---|---|---|---|---|---|---|---|" + ("---|" if commits else ""),
     ]
     for task, rows in _ordered(records, order, tasks).items():
         for label, runs in rows.items():
@@ -470,13 +465,19 @@ def run_table(
             lines.append(
                 f"| {task} | `{label}` | {finals.mean():.2f}{spread} / {_k(conv)} (n={len(runs)}){star} | {last3:.2f} "
                 f"| {train_txt} | {paper} | {', '.join(f'{f:.2f}' for f in finals)} | {', '.join(cells)} |"
+                + (f" {_commits(runs)} |" if commits else "")
             )
     return "\n".join(lines)
 
 
+def _commits(runs: Sequence[RunRecord]) -> str:
+    """The short commits of ``runs``, each once, in the order of the runs ("?" for a run that names none)."""
+    return ", ".join(f"`{c[:7]}`" if c != "?" else c for c in dict.fromkeys(r.info.get("commit") or "?" for r in runs))
+
+
 def _plain_row(record: RunRecord) -> str | None:
-    """The glance table's default row: the method, for a run without settings."""
-    return None if record.settings else run_label(record)
+    """The glance table's default row: the method, for a run without settings or a recipe's label."""
+    return None if record.tagged else run_label(record)
 
 
 def glance_table(
@@ -501,7 +502,7 @@ def glance_table(
         | method | t (15k) |
         |---|---|
         | `r2` | 0.50 (2) |
-        >>> tagged = RunRecord("b", "t", "r2", 0, {"variant": "x"}, curve, True)
+        >>> tagged = RunRecord("b", "t", "r2", 0, {}, curve, True, row="r2-x")
         >>> print(glance_table([tagged], row=run_label, header="recipe"))
         | recipe | t (15k) |
         |---|---|

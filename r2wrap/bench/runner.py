@@ -1,9 +1,11 @@
 """The driver of ``r2wrap bench run``: skip what is finished, run the rest, retry a crash once.
 
 Note:
-    The grid's folder holds ``bench.json`` (the runs of the grid: name, task, method, seed, swept
-    settings), ``bench-status.json`` (each run's state, attempts and last error, rewritten after
-    every change), ``.bench.lock`` (one driver per folder) and one run folder per run.
+    The grid's folder holds ``bench.json`` (the runs of the grid: name, task, method, row, seed,
+    swept settings), ``bench-status.json`` (each run's state, attempts and last error, rewritten after
+    every change), ``.bench.lock`` (one driver per folder), ``results.csv`` (the tidy table of
+    :mod:`r2wrap.bench.tidy`) and one run folder per run; a run that finishes gets a ``source.txt``
+    naming the commit of the code that ran it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from r2wrap.bench.grid import Grid, RunSpec
+from r2wrap.bench.tidy import code_commit, read_runs, write_results_csv
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["INDEX", "STATUS", "GridOutcome", "run_grid"]
@@ -62,9 +65,12 @@ def write_index(grid: Grid, out: Path) -> None:
     """Write ``bench.json``: the grid's runs, for ``bench report``."""
     from r2wrap.training.run import atomic_write_text
 
-    runs = [
-        {"name": r.name, "task": r.task, "method": r.method, "seed": r.seed, "settings": r.settings} for r in grid.runs
-    ]
+    runs = []
+    for r in grid.runs:
+        entry: dict[str, Any] = {"name": r.name, "task": r.task, "method": r.method, "seed": r.seed}
+        if r.row != r.method:
+            entry["row"] = r.row
+        runs.append({**entry, "settings": r.settings})
     text = json.dumps({"name": grid.name, "swept": grid.swept, "runs": runs}, indent=1, default=str)
     atomic_write_text(out / INDEX, text + "\n")
 
@@ -78,6 +84,7 @@ def run_grid(
     address: str | None = None,
     progress: bool = True,
     echo: Callable[[str], None] | None = None,
+    results_csv: str | Path | None = None,
 ) -> GridOutcome:
     """Run every run of ``grid`` not yet finished under ``out``; the same call again continues.
 
@@ -88,7 +95,9 @@ def run_grid(
         Ctrl-C stops the workers: each run resumes from its last checkpoint on the next call.
         ``executor`` is a name of :data:`~r2wrap.bench.executors.EXECUTORS` (started with ``jobs``
         and ``address``, closed at the end) or an executor already started, which stays open so that
-        several grids share its warm workers.
+        several grids share its warm workers. ``results_csv``: a tidy ``results.csv`` elsewhere (a results
+        table kept in the repository) into which the grid's finished runs are merged at the end,
+        replacing the rows of runs of the same name.
 
     Raises:
         InvalidParameterError: ``out`` is not writable, another driver holds it, or bad executor options.
@@ -131,7 +140,7 @@ def run_grid(
             ex: Any = make_executor(executor, jobs, address) if own else executor
             display = _Display(grid, root, status, enabled=progress)
             try:
-                _loop(ex, queue, root, status, outcome, display, echo)
+                _loop(ex, queue, root, status, outcome, display, code_commit())
             except KeyboardInterrupt:
                 outcome.interrupted = True
                 ex.stop()
@@ -144,9 +153,12 @@ def run_grid(
                 if own:
                     ex.close()
                 _write_status(root, status)
-        from r2wrap.bench.results import write_results_csv
-
-        write_results_csv(root)
+        records = read_runs(root)
+        write_results_csv(root / "results.csv", records)
+        if results_csv is not None:
+            finished = [r for r in records if r.complete]
+            added, replaced = write_results_csv(results_csv, finished, merge=True)
+            echo(f"{results_csv}: {added} runs added, {replaced} replaced")
     for name, error in outcome.failed.items():
         echo(f"FAILED {name}: {error}")
     echo(
@@ -163,7 +175,7 @@ def _loop(
     status: dict[str, dict[str, Any]],
     outcome: GridOutcome,
     display: _Display,
-    echo: Callable[[str], None],
+    commit: str,
 ) -> None:
     pending = list(queue)
     running: dict[Any, RunSpec] = {}
@@ -181,6 +193,8 @@ def _loop(
             if result["status"] == "done":
                 s.update(state="finished", final_success_rate=result.get("final_success_rate"), error=None)
                 outcome.done.append(spec.name)
+                # the commit its last part ran at, as the committed run folders record it
+                (root / spec.name / "source.txt").write_text(f"{commit}\n")
                 rate = result.get("final_success_rate")
                 shown = f"{rate:.2f}" if isinstance(rate, int | float) else "?"
                 display.write(f"done    {spec.name}  success {shown}  ({result.get('seconds', 0):.0f} s)")

@@ -16,10 +16,14 @@ examples:
   r2wrap bench report runs/figure2 --figure2
   r2wrap bench run benchmarks/table1.yaml --executor ray --address auto --out /shared/runs/table1
   r2wrap bench report runs/table1 --baseline sac
+  r2wrap bench run benchmarks/few_demo.yaml --out runs/table1 --csv benchmarks/results/table1/results.csv
+  r2wrap bench report runs/table1 --csv benchmarks/results/table1/results.csv --merge
 
 `bench run` skips finished runs, resumes interrupted ones from their last checkpoint and retries a
 failed run once; run the same command again after a crash or Ctrl-C. Each run is an `r2wrap train`
-run folder under OUT/<task>/<method>[-<setting><value>...]-seed<seed>/.
+run folder under OUT/<task>/<row>[-<setting><value>...]-seed<seed>/. Each grid folder gets a tidy
+results.csv (one row per evaluation, with the run's settings and commit); --csv merges the finished
+runs into a results table kept elsewhere.
 """
 
 
@@ -39,6 +43,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     r.add_argument(
         "--list", action="store_true", help="print each run and its state (finished/resumable/new); run nothing"
     )
+    r.add_argument(
+        "--csv",
+        metavar="CSV",
+        help="merge the finished runs into this tidy results.csv at the end (runs of the same name replaced)",
+    )
     r.set_defaults(func=run)
     q = sub.add_parser("report", help="results.csv, Table 1, learning curves and aggregate scores of a grid folder")
     q.add_argument("dir", metavar="DIR", help="a grid folder (from `bench run`) or any folder of run folders")
@@ -47,6 +56,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     q.add_argument("--figure2", action="store_true", help="also the paper's Figure 2 (steps to .5/.9 against L and b)")
     q.add_argument("--reps", type=int, help="bootstrap resamples (default 2000)")
+    q.add_argument("--csv", metavar="CSV", help="also write the tidy results table here (see --merge)")
+    q.add_argument(
+        "--merge", action="store_true", help="with --csv: keep CSV's other runs, replacing those of the same name"
+    )
     q.set_defaults(func=report)
     return p
 
@@ -70,7 +83,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"{len(grid.runs)} runs under {out}")
         return 0
     outcome = run_grid(
-        grid, out, executor=args.executor, jobs=args.jobs, address=args.address, progress=not args.no_progress
+        grid,
+        out,
+        executor=args.executor,
+        jobs=args.jobs,
+        address=args.address,
+        progress=not args.no_progress,
+        results_csv=args.csv,
     )
     return outcome.exit_code
 
@@ -79,5 +98,9 @@ def report(args: argparse.Namespace) -> int:
     """Run ``r2wrap bench report``."""
     from r2wrap.bench.report import write_report
 
-    write_report(args.dir, baseline=args.baseline, figure2=args.figure2, reps=args.reps)
+    if args.merge and not args.csv:
+        raise InvalidParameterError("`--merge` needs `--csv CSV`: the results table to merge the runs into")
+    write_report(
+        args.dir, baseline=args.baseline, figure2=args.figure2, reps=args.reps, results_csv=args.csv, merge=args.merge
+    )
     return 0
