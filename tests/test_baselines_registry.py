@@ -189,7 +189,11 @@ def test_every_method_takes_the_recipe_settings_each_its_own_key() -> None:
     for method in METHODS:
         d = defaults(method)
         assert all(key in d for key in RECIPE), method
-        assert (d["n_critics"], d["critic_layer_norm"]) == ((10, True) if method == "rlpd" else (2, False))
+        # the default recipe ("best") gives r2 a LayerNorm critic; the paper's has none
+        expected = {"rlpd": (10, True), "r2": (2, True)}.get(method, (2, False))
+        assert (d["n_critics"], d["critic_layer_norm"]) == expected, method
+        paper = defaults(method, recipe="paper")
+        assert (paper["n_critics"], paper["critic_layer_norm"]) == ((10, True) if method == "rlpd" else (2, False))
     assert defaults("r2")["demo_fraction"] == 0.5 and defaults("rlpd")["gradient_steps"] == 2
     assert [defaults(m)["demo_fraction"] for m in ("sac", "demo", "fd", "sail")] == [0.0] * 4
 
@@ -234,9 +238,10 @@ def test_r2_with_demo_fraction_zero_is_the_previous_r2_exactly() -> None:
 
     demos = toy_demos(3, 5)
     hyper = {"net_arch": [8], "learning_starts": 30, "batch_size": 16}
-    new, _ = build("r2", _env(), demos=demos, seed=4, hyper={**hyper, "demo_fraction": 0})
+    # the paper's recipe: no LayerNorm in the critic, SB3's own MlpPolicy
+    new, _ = build("r2", _env(), demos=demos, seed=4, hyper={**hyper, "demo_fraction": 0}, recipe="paper")
     new.learn(90)  # before the next model reseeds the global generators
-    d = defaults("r2")
+    d = defaults("r2", recipe="paper")
     rb = dict(horizon=5, bonus=None, success_reward=100.0, mode="add", gamma=0.95,
               schedule_kwargs={"adaptive": True, "decay": True})  # fmt: skip
     old = SAC("MlpPolicy", _env(), learning_rate=d["learning_rate"], buffer_size=d["buffer_size"], learning_starts=30,

@@ -25,7 +25,8 @@ def test_success_anywhere_in_the_episode_counts() -> None:
     env = TaggedEnv(success_at=[2, None, 4], max_episode_steps=5)
     r = evaluate_success(lambda obs: np.zeros(1), env, 3)
     assert (r["successes"], r["episodes"], r["mean_length"]) == (2, 3, 5.0)
-    r = evaluate_success(lambda obs: np.zeros(1), RewardRelabelWrapper(TaggedEnv(success_at=[2, None])), 2)
+    env = RewardRelabelWrapper(TaggedEnv(success_at=[2, None]), gamma=0.95)
+    r = evaluate_success(lambda obs: np.zeros(1), env, 2)
     assert r["success_rate"] == 0.5 and r["mean_return"] == 50.0 and r["mean_length"] == 6.0
 
 
