@@ -66,7 +66,7 @@ def venv(dist: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("venv")
     env = _base_env()
     _run([sys.executable, "-m", "venv", str(path)], cwd=path, env=env)
-    pip = [str(path / "bin" / "python"), "-m", "pip", "install", "-q"]
+    pip = [str(path / "bin" / "python"), "-m", "pip", "install", "-q", "--no-compile"]
     _run([*pip, "torch==2.13.0"], cwd=path, env=env)  # the CPU build first, so nothing pulls a CUDA one
     (wheel,) = dist.glob("r2wrap-*.whl")
     _run([*pip, "--find-links", str(dist), f"{wheel}[sb3,metaworld,datasets]", "pytest"], cwd=path, env=env)
