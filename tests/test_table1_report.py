@@ -1,28 +1,30 @@
-"""Issue 12's stability measure, the at-a-glance and every-run tables (r2wrap.bench.results), and
-benchmarks/table1_report.py's generated blocks of RESULTS.md."""
+"""The results pages from the tidy results table: the stability measure, the at-a-glance and every-run
+tables (r2wrap.bench.results), the goal checks (r2wrap.bench.goals), and the generated files
+(r2wrap.bench.pages: TABLE1.md, docs/results/*.md, the README's glance table) against the committed ones."""
 
 from __future__ import annotations
 
 import math
+import re
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from r2wrap.bench import goals, pages
 from r2wrap.bench.paper import PAPER_TABLE1, paper_cell
 from r2wrap.bench.results import RunRecord, glance_table, run_label, run_table, stability
-from tests._scripts import load_benchmark
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _report() -> Any:
-    return load_benchmark("table1_report")
-
-
-def _rec(task: str, method: str, seed: int, rates: list[float], variant: str | None = None) -> RunRecord:
+def _rec(task: str, method: str, seed: int, rates: list[float], variant: str | None = None, complete: bool = True) -> RunRecord:
     curve = [{"step": str(2500 * i), "success_rate": str(r)} for i, r in enumerate(rates)]
-    return RunRecord(f"{method}-{seed}", task, method, seed, {"variant": variant} if variant else {}, curve, True)
+    row = f"{method}-{variant}" if variant else ""
+    return RunRecord(f"{method}-{seed}", task, method, seed, {}, curve, complete, row=row)
 
 
 @pytest.mark.parametrize(
@@ -97,58 +99,72 @@ def test_glance_leaves_out_tagged_recipes_and_counts_seeds() -> None:
 
 
 def test_paper_cells() -> None:
-    assert set(PAPER_TABLE1) == set(_report().TASKS)
+    assert set(PAPER_TABLE1) == set(pages.TASKS)
     assert paper_cell("metaworld/button-press-v3", "bc") == "1.00 / 5k"
     assert paper_cell("metaworld/button-press-v3", "bconly") == "–"
 
 
-def test_results_md_blocks_are_filled_and_the_prose_kept() -> None:
-    fill = _report().fill
-    text = "intro\n<!-- BEGIN table1_report:glance -->\nold\ntable\n<!-- END table1_report:glance -->\nprose\n"
-    out = fill(text, {"glance": "| new |"})
-    assert out == "intro\n<!-- BEGIN table1_report:glance -->\n| new |\n<!-- END table1_report:glance -->\nprose\n"
-    assert fill(out, {"other": "x"}) == out  # a block it has no text for is left alone
+def test_generated_blocks_are_filled_and_the_prose_kept() -> None:
+    text = "intro\n<!-- BEGIN results:glance -->\nold\ntable\n<!-- END results:glance -->\nprose\n"
+    out = pages.fill(text, {"glance": "| new |"})
+    assert out == "intro\n<!-- BEGIN results:glance -->\n| new |\n<!-- END results:glance -->\nprose\n"
+    assert pages.fill(out, {"other": "x"}) == out  # a block it has no text for is left alone
+    readme = "<!-- BEGIN table1_report:glance -->\n<!-- END table1_report:glance -->"
+    assert pages.fill(readme, {"glance": "t"}, "table1_report").count("\nt\n") == 1
 
 
-def test_committed_results_md_has_every_generated_block() -> None:
-    text = (ROOT / "benchmarks" / "RESULTS.md").read_text()
-    for name in ("glance", "every", "few-demo"):
-        assert f"<!-- BEGIN table1_report:{name} -->" in text and f"<!-- END table1_report:{name} -->" in text
+def _committed_root(tmp_path: Path) -> Path:
+    """A copy of the files the pages are made from and into: the two tidy tables, the pages, TABLE1.md, README."""
+    for rel in (pages.TABLE1_CSV, pages.FIGURE2_CSV, pages.TABLE1_MD, pages.README):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / rel, tmp_path / rel)
+    shutil.copytree(ROOT / pages.PAGES, tmp_path / pages.PAGES, ignore=shutil.ignore_patterns("*.png"))
+    return tmp_path
 
 
-def _tracked(records: list[RunRecord], root: Path) -> list[RunRecord]:
-    """The runs whose curve.csv git tracks: a grid running in this checkout adds runs that the committed
-    tables cannot know yet (a clean clone, as CI's, has only tracked ones)."""
-    import subprocess
+def test_committed_pages_are_what_the_tidy_tables_make(tmp_path: Path) -> None:
+    """The docs cannot drift from the data: regenerate every page from results.csv and compare."""
+    root = _committed_root(tmp_path)
+    written = pages.generate(root, images=False, echo=lambda _m: None)
+    assert {p.relative_to(root).as_posix() for p in written} >= {
+        "benchmarks/results/table1/TABLE1.md",
+        "docs/results/table1.md",
+        "docs/results/few-demo.md",
+        "docs/results/figure2.md",
+        "README.md",
+    }
+    for path, text in written.items():
+        rel = path.relative_to(root)
+        assert text == (ROOT / rel).read_text(), f"{rel} is stale: run `python -m r2wrap.bench.pages` and commit it"
 
-    try:
-        out = subprocess.run(
-            ["git", "ls-files", "--", str(root)], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return records
-    tracked = {ROOT / line for line in out.splitlines()}
-    return [r for r in records if root / r.name / "curve.csv" in tracked] if tracked else records
 
+def test_every_generated_block_of_the_pages_is_known_and_every_figure_exists() -> None:
+    from r2wrap.bench.tidy import read_results_csv
 
-@pytest.mark.parametrize("name", ["benchmarks/RESULTS.md", "README.md"])
-def test_committed_tables_are_what_the_report_makes_of_the_committed_runs(name: str) -> None:
-    """The generated blocks are regenerated with every results commit (`python benchmarks/table1_report.py`)."""
-    from r2wrap.bench.results import collect_runs
-
-    report = _report()
-    records, _ = collect_runs(report.RESULTS)
-    records = _tracked(records, report.RESULTS)
-    text = (ROOT / name).read_text()
-    assert report.fill(text, report.blocks(records)) == text, (
-        f"rerun `python benchmarks/table1_report.py` and commit it with the runs: {name} is stale"
+    known = pages.page_blocks(
+        read_results_csv(ROOT / pages.TABLE1_CSV), read_results_csv(ROOT / pages.FIGURE2_CSV)
     )
+    for page in sorted((ROOT / pages.PAGES).glob("*.md")):
+        text = page.read_text()
+        unknown = [n for n in pages.block_names(text) if n not in known]
+        assert not unknown, f"{page.name}: blocks {unknown} have no generator"
+        for image in re.findall(r"!\[[^]]*\]\(([^)]+\.png)\)", text):
+            assert (page.parent / image).is_file(), f"{page.name}: {image} is missing"
+    assert "table1-every" in known and "few-demo-goal" in known and "figure2-table" in known
 
 
-def test_few_demo_plots_one_per_demo_count_with_a_colour_per_method(tmp_path: Path, monkeypatch: Any) -> None:
-    report = _report()
-    monkeypatch.setattr(report, "RESULTS", tmp_path)
-    monkeypatch.setattr(report, "REPS", 20)
+def test_the_script_prints_help_and_runs_nothing() -> None:
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "table1_report.py"), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0 and out.stdout.startswith("usage:") and "--no-images" in out.stdout
+    assert "written" not in out.stdout and "unchanged" not in out.stdout
+
+
+def test_few_demo_plots_one_per_demo_count_with_a_colour_per_method(tmp_path: Path) -> None:
     task = "metaworld/coffee-push-v3"
     recs = [
         _rec(task, "stir2", 0, [0.0, 0.3], variant="3demos"),
@@ -157,13 +173,13 @@ def test_few_demo_plots_one_per_demo_count_with_a_colour_per_method(tmp_path: Pa
         _rec(task, "bconly", 0, [0.0, 0.8], variant="10demos"),
         _rec("metaworld/reach-v3", "r2", 0, [0.0, 0.1]),
     ]
-    names = sorted(p.name for p in report.plots(recs))
+    names = sorted(p.name for p in pages.plots(recs, tmp_path, reps=20))
     assert [n for n in names if "coffee" in n] == [
         "metaworld-coffee-push-v3-10demos.png",
         "metaworld-coffee-push-v3-3demos.png",
     ]
     assert "metaworld-reach-v3.png" in names  # a main task keeps its one figure
-    styles = [report.few_demo_style(run_label(r)) for r in recs[:3]]
+    styles = [pages.few_demo_style(run_label(r)) for r in recs[:3]]
     assert styles[0]["color"] == styles[1]["color"] != styles[2]["color"]
     assert (styles[0]["ls"], styles[1]["ls"]) == ("--", "-")
 
@@ -174,8 +190,11 @@ def test_line_colors_do_not_repeat_up_to_20_rows() -> None:
     assert len(set(line_colors(11))) == 11 and len(set(line_colors(20))) == 20
 
 
+def _goal(recs: list[RunRecord], min_seeds: int = goals.GOAL_SEEDS) -> str:
+    return goals.few_demo_goal(recs, pages.FEW_DEMO_TASKS, 3, pages.few_demo_row(3), min_seeds=min_seeds)
+
+
 def test_few_demo_goal_takes_each_familys_best_row_by_seed_mean_and_judges_it() -> None:
-    report = _report()
     task, other = "metaworld/assembly-v3", "metaworld/stick-pull-v3"
     recs = [
         _rec(task, "bconly", 0, [0.0, 0.5], variant="3demos"),
@@ -189,49 +208,79 @@ def test_few_demo_goal_takes_each_familys_best_row_by_seed_mean_and_judges_it() 
         _rec(other, "bconly", 0, [0.0, 0.8], variant="3demos"),
         _rec(other, "stir2", 0, [0.0, 0.9], variant="rel-3demos"),  # no rlpd row on this task
     ]
-    lines = report.few_demo_goal(recs, 3, min_seeds=1).splitlines()
+    lines = _goal(recs, min_seeds=1).splitlines()
     assert lines[2] == (
         f"| {task} | .60 `bconly-rel` [.70 .50] | .10 `rlpd-rel` [.10] | .80 `stir2-rel` [.90 .70] | met |"
     )
     assert lines[3].endswith("| – | .90 `stir2-rel` [.90] | not measured |")
     recs[5] = _rec(task, "stir2", 1, [0.0, 0.6], variant="rel-3demos")  # .75 < .80
-    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("[.90 .60] | not met |")
+    assert _goal(recs, min_seeds=1).splitlines()[2].endswith("[.90 .60] | not met |")
     recs[3] = _rec(task, "rlpd", 0, [0.0, 0.95], variant="rel-3demos")  # beats BC + .20 but not rlpd
     recs[5] = _rec(task, "stir2", 1, [0.0, 0.9], variant="rel-3demos")
-    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("| not met |")
+    assert _goal(recs, min_seeds=1).splitlines()[2].endswith("| not met |")
     recs[1] = _rec(task, "bconly", 0, [0.0, 1.0], variant="rel-3demos")
     recs[2] = _rec(task, "bconly", 1, [0.0, 0.9], variant="rel-3demos")  # .95: no rate reaches 1.15
     out_of_reach = "| not met: out of reach, BC alone + .20 > 1 |"
-    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith(out_of_reach)
+    assert _goal(recs, min_seeds=1).splitlines()[2].endswith(out_of_reach)
     recs[2] = _rec(task, "bconly", 1, [0.0, 0.6], variant="rel-3demos")  # .80 + .20 = 1: still reachable
-    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("| not met |")
+    assert _goal(recs, min_seeds=1).splitlines()[2].endswith("| not met |")
 
 
 def test_few_demo_goal_counts_only_rows_with_three_seeds() -> None:
-    report = _report()
     task = "metaworld/assembly-v3"
     recs = [_rec(task, "bconly", s, [0.0, 0.3], variant="rel-3demos") for s in range(3)]
     recs += [_rec(task, "rlpd", s, [0.0, 0.1], variant="rel-3demos") for s in range(3)]
     recs += [_rec(task, "stir2", s, [0.0, 0.4], variant="rel-3demos") for s in range(3)]  # .40 < .50
     recs += [_rec(task, "r2", 0, [0.0, 0.9], variant="rel-cql1-3demos")]  # one seed: a probe, not a verdict
-    line = report.few_demo_goal(recs, 3).splitlines()[2]
+    line = _goal(recs).splitlines()[2]
     assert line.endswith("| .40 `stir2-rel` [.40 .40 .40] | not met |")
-    assert report.few_demo_goal(recs, 3, min_seeds=1).splitlines()[2].endswith("[.90] | met |")
+    assert _goal(recs, min_seeds=1).splitlines()[2].endswith("[.90] | met |")
     # a family with no 3-seed row: not measured; BC alone at .90 with 3 seeds: out of reach whatever the rest
     two = [r for r in recs if r.method != "rlpd"] + [
         _rec(task, "rlpd", s, [0.0, 0.1], variant="rel-3demos") for s in (0, 1)
     ]
     assert (
-        report.few_demo_goal(two, 3)
+        _goal(two)
         .splitlines()[2]
         .endswith("| – | .40 `stir2-rel` [.40 .40 .40] | not measured on 3 seeds |")
     )
     high = [_rec(task, "bconly", s, [0.0, 0.9], variant="rel-3demos") for s in range(3)] + two[3:]
-    assert report.few_demo_goal(high, 3).splitlines()[2].endswith("| not met: out of reach, BC alone + .20 > 1 |")
+    assert _goal(high).splitlines()[2].endswith("| not met: out of reach, BC alone + .20 > 1 |")
+
+
+def test_few_demo_goal_leaves_unfinished_runs_out() -> None:
+    task = "metaworld/assembly-v3"
+    recs = [_rec(task, "bconly", s, [0.0, 0.3], variant="rel-3demos") for s in range(3)]
+    recs += [_rec(task, "rlpd", s, [0.0, 0.1], variant="rel-3demos") for s in range(3)]
+    recs += [_rec(task, "stir2", s, [0.0, 0.6], variant="rel-3demos") for s in range(3)]
+    recs += [_rec(task, "r2", s, [0.0, 0.9], variant="rel-ln-3demos", complete=s < 2) for s in range(3)]
+    line = _goal(recs).splitlines()[2]
+    # r2-rel-ln has 2 finished seeds: not a row of the goal; its unfinished seed's .90 is not a final score
+    assert line.endswith("| .60 `stir2-rel` [.60 .60 .60] | met |")
+    assert _goal(recs, min_seeds=1).splitlines()[2].endswith("| .90 `r2-rel-ln` [.90 .90] | met |")
+    unfinished_bc = [*recs[:2], _rec(task, "bconly", 2, [0.0, 1.0], variant="rel-3demos", complete=False), *recs[3:]]
+    assert "| .30 `bconly-rel` [.30 .30] |" in _goal(unfinished_bc, min_seeds=2)
+
+
+def test_paper_row_and_stability_goals_judge_each_task() -> None:
+    reach, press = "metaworld/reach-v3", "metaworld/button-press-v3"
+    recs = [_rec(reach, "r2", s, [0.0, 0.1]) for s in range(3)]
+    recs += [_rec(reach, "r2", s, [0.0, 0.96, 1.0, 0.9], variant="rel") for s in range(3)]
+    recs += [_rec(press, "r2", s, [0.0, 0.5]) for s in range(3)]
+    recs += [_rec(press, "stir2", s, [0.0, 1.0, 0.5 if s == 2 else 1.0]) for s in range(3)]
+    paper = goals.paper_row_goal(recs, pages.TASKS).splitlines()
+    assert paper[2] == "| metaworld/reach-v3 | .90 | .10 `r2` [.10 .10 .10] | .90 `r2-rel` [.90 .90 .90] | met (every seed) |"
+    assert paper[3].endswith("| .50 `r2` [.50 .50 .50] | not met |")
+    stable = goals.stability_goal(recs, pages.STABILITY_TASKS).splitlines()
+    assert stable[2] == "| metaworld/reach-v3 | `r2-rel` | `r2` 0/3 | met |"
+    assert stable[3] == "| metaworld/button-press-v3 | – | `r2` 0/3, `stir2` 2/3 | not met |"
 
 
 def test_doctests() -> None:
     import doctest
 
-    result = doctest.testmod(_report(), optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted > 0 and result.failed == 0
+    from r2wrap.bench import tidy
+
+    for module in (pages, goals, tidy):
+        result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+        assert result.attempted > 0 and result.failed == 0, module.__name__

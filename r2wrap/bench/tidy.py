@@ -125,7 +125,7 @@ def run_columns(record: RunRecord, folder: Path | None = None, *, commit: str | 
     }
     for key in KEY_SETTINGS[2:]:
         out[key] = _cell(resolved.get(key, hyper.get(key)))
-    out["swept"] = _json(record.settings)
+    out["swept"] = json.dumps(record.settings, separators=(",", ":"), default=str)  # the run name's order
     out["settings"] = _json(given_settings(record.task, record.method, options))
     out["wall_time_s"] = _cell(summary.get("wall_time_s"))
     versions = summary.get("versions") or {}
