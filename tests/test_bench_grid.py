@@ -160,7 +160,10 @@ def test_run_names_are_path_safe_and_name_only_swept_settings() -> None:
         (_grid(set={"hyper": 3}), "`hyper` should be a mapping"),
         (_grid(methods={"x": {"method": "ddpg"}}), r"unknown method\(s\) \['ddpg'\]"),
         (_grid(methods={"a/b": {"method": "r2"}}), "the row name `a/b` should be letters, digits"),
-        (_grid(methods={"r2x": {"method": "r2", "tasks": ["nope"]}}), r"`methods.r2x.tasks` names \['nope'\], not among"),
+        (
+            _grid(methods={"r2x": {"method": "r2", "tasks": ["nope"]}}),
+            r"`methods.r2x.tasks` names \['nope'\], not among",
+        ),
         (_grid(methods={"r2x": {"method": "r2", "seeds": {"nope": [0]}}}), r"`methods.r2x.seeds` names \['nope'\]"),
         (_grid(methods={"r2x": {"method": "r2", "seeds": {TAGGED: [0]}, "tasks": [TAGGED]}}), "keep one"),
         (_grid(methods={"r2x": {"method": "r2", "seeds": [-1]}}), "`methods.r2x.seeds` should be a list of distinct"),

@@ -176,3 +176,20 @@ def test_report_reads_any_folder_of_run_folders(tmp_path: Path) -> None:
     assert "| sac | 0.00 ± 0.00 / 0 ± 0 (1) |" in table and "| r2 | 1.00 ± 0.00 / 3000 ± 0 (1) |" in table
     assert "| sac-fixedgoal | 0.00 ± 0.00 / 0 ± 0 (1) |" in table  # a labelled recipe keeps its own row
     assert "P(better than sac)" in (tmp_path / "aggregate.md").read_text()
+
+
+def test_report_merges_a_grid_into_a_results_table_kept_elsewhere(tmp_path: Path) -> None:
+    from r2wrap.bench.tidy import read_results_csv
+    from r2wrap.cli.main import main
+
+    table = tmp_path / "kept.csv"
+    first = _grid_folder(tmp_path / "g1", {k: v for k, v in CURVES.items() if k[1] == "t1"})
+    second = _grid_folder(tmp_path / "g2", {("c", "t3", 0): [0, 0, 0, 1, 1]})
+    assert main(["bench", "report", str(first), "--reps", "20", "--csv", str(table)]) == 0
+    assert main(["bench", "report", str(second), "--reps", "20", "--csv", str(table), "--merge"]) == 0
+    assert sorted(r.name for r in read_results_csv(table)) == sorted(
+        [f"t1/{m}-seed{s}" for m in "ab" for s in (0, 1)] + ["t3/c-seed0"]
+    )
+    assert main(["bench", "report", str(second), "--reps", "20", "--csv", str(table)]) == 0  # no --merge: replaced
+    assert [r.name for r in read_results_csv(table)] == ["t3/c-seed0"]
+    assert main(["bench", "report", str(second), "--merge"]) == 2  # --merge needs --csv

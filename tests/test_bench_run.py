@@ -140,10 +140,12 @@ def test_finished_runs_merge_into_a_results_table_kept_elsewhere(local_grid: Pat
     other = RunRecord("elsewhere/sac-seed0", "t", "sac", 0, {}, [{"step": "0", "success_rate": "0.5"}], True)
     write_results_csv(table, [other])
     lines: list[str] = []
-    outcome = run_grid(expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lines.append, results_csv=table)
+    outcome = run_grid(
+        expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lines.append, results_csv=table
+    )
     assert len(outcome.skipped) == 4 and f"{table}: 4 runs added, 0 replaced" in lines
     kept = read_results_csv(table)
-    assert [r.name for r in kept][0] == "elsewhere/sac-seed0" and len(kept) == 5
+    assert kept[0].name == "elsewhere/sac-seed0" and len(kept) == 5
     assert _rows(table)[1:] == _rows(local_grid / "results.csv")  # the grid's rows, as its own table has them
     run_grid(expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lines.append, results_csv=table)
     assert lines[-2] == f"{table}: 0 runs added, 4 replaced" and len(read_results_csv(table)) == 5
@@ -159,7 +161,7 @@ def test_a_folder_holding_other_settings_is_refused_not_overwritten(local_grid: 
     run_grid(expand_grid(_grid()), local_grid, executor=pool, progress=False, echo=lambda _m: None)
 
 
-# In the default suite (issue 9): about 13 s on 2 idle cores, 30-60 s on loaded ones (Ray starts in ~10 s
+# In the default suite: about 13 s on 2 idle cores, 30-60 s on loaded ones (Ray starts in ~10 s
 # and each worker imports torch and SB3). Skipped only when Ray cannot start a local instance.
 def test_ray_gives_the_same_results_as_the_local_pool(local_grid: Path, tmp_path: Path) -> None:
     ray = pytest.importorskip("ray")

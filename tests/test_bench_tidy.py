@@ -84,7 +84,9 @@ def test_read_back_gives_the_same_records_and_the_same_text(runs: Path, tmp_path
 def test_merge_keeps_other_runs_and_replaces_those_of_the_same_name(runs: Path, tmp_path: Path) -> None:
     out = tmp_path / "results.csv"
     write_results_csv(out, read_runs(runs))
-    newer = RunRecord("reach-v3/r2-rel-ln-seed0", "metaworld/reach-v3", "r2", 0, {}, [{"step": "0", "success_rate": "1.0"}])
+    newer = RunRecord(
+        "reach-v3/r2-rel-ln-seed0", "metaworld/reach-v3", "r2", 0, {}, [{"step": "0", "success_rate": "1.0"}]
+    )
     newer.row = "r2-rel-ln"
     extra = RunRecord("reach-v3/sac-seed0", "metaworld/reach-v3", "sac", 0, {}, [{"step": "0", "success_rate": "0.0"}])
     assert write_results_csv(out, [newer, extra], merge=True) == (1, 1)

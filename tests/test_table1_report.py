@@ -10,7 +10,6 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -21,7 +20,9 @@ from r2wrap.bench.results import RunRecord, glance_table, run_label, run_table, 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _rec(task: str, method: str, seed: int, rates: list[float], variant: str | None = None, complete: bool = True) -> RunRecord:
+def _rec(
+    task: str, method: str, seed: int, rates: list[float], variant: str | None = None, complete: bool = True
+) -> RunRecord:
     curve = [{"step": str(2500 * i), "success_rate": str(r)} for i, r in enumerate(rates)]
     row = f"{method}-{variant}" if variant else ""
     return RunRecord(f"{method}-{seed}", task, method, seed, {}, curve, complete, row=row)
@@ -141,9 +142,7 @@ def test_committed_pages_are_what_the_tidy_tables_make(tmp_path: Path) -> None:
 def test_every_generated_block_of_the_pages_is_known_and_every_figure_exists() -> None:
     from r2wrap.bench.tidy import read_results_csv
 
-    known = pages.page_blocks(
-        read_results_csv(ROOT / pages.TABLE1_CSV), read_results_csv(ROOT / pages.FIGURE2_CSV)
-    )
+    known = pages.page_blocks(read_results_csv(ROOT / pages.TABLE1_CSV), read_results_csv(ROOT / pages.FIGURE2_CSV))
     for page in sorted((ROOT / pages.PAGES).glob("*.md")):
         text = page.read_text()
         unknown = [n for n in pages.block_names(text) if n not in known]
@@ -239,11 +238,7 @@ def test_few_demo_goal_counts_only_rows_with_three_seeds() -> None:
     two = [r for r in recs if r.method != "rlpd"] + [
         _rec(task, "rlpd", s, [0.0, 0.1], variant="rel-3demos") for s in (0, 1)
     ]
-    assert (
-        _goal(two)
-        .splitlines()[2]
-        .endswith("| – | .40 `stir2-rel` [.40 .40 .40] | not measured on 3 seeds |")
-    )
+    assert _goal(two).splitlines()[2].endswith("| – | .40 `stir2-rel` [.40 .40 .40] | not measured on 3 seeds |")
     high = [_rec(task, "bconly", s, [0.0, 0.9], variant="rel-3demos") for s in range(3)] + two[3:]
     assert _goal(high).splitlines()[2].endswith("| not met: out of reach, BC alone + .20 > 1 |")
 
@@ -269,7 +264,10 @@ def test_paper_row_and_stability_goals_judge_each_task() -> None:
     recs += [_rec(press, "r2", s, [0.0, 0.5]) for s in range(3)]
     recs += [_rec(press, "stir2", s, [0.0, 1.0, 0.5 if s == 2 else 1.0]) for s in range(3)]
     paper = goals.paper_row_goal(recs, pages.TASKS).splitlines()
-    assert paper[2] == "| metaworld/reach-v3 | .90 | .10 `r2` [.10 .10 .10] | .90 `r2-rel` [.90 .90 .90] | met (every seed) |"
+    assert (
+        paper[2]
+        == "| metaworld/reach-v3 | .90 | .10 `r2` [.10 .10 .10] | .90 `r2-rel` [.90 .90 .90] | met (every seed) |"
+    )
     assert paper[3].endswith("| .50 `r2` [.50 .50 .50] | not met |")
     stable = goals.stability_goal(recs, pages.STABILITY_TASKS).splitlines()
     assert stable[2] == "| metaworld/reach-v3 | `r2-rel` | `r2` 0/3 | met |"

@@ -64,8 +64,12 @@ def _cell(best: tuple[str, list[float]] | None) -> str:
 
 
 def _rows(
-    records: Sequence[RunRecord], task_of: dict[str, dict[str, list[RunRecord]]], task: str, methods: Sequence[str],
-    min_seeds: int, row: Callable[[RunRecord], str | None] = run_label,
+    records: Sequence[RunRecord],
+    task_of: dict[str, dict[str, list[RunRecord]]],
+    task: str,
+    methods: Sequence[str],
+    min_seeds: int,
+    row: Callable[[RunRecord], str | None] = run_label,
 ) -> dict[str, list[float]]:
     """The finals of each row of ``methods`` on ``task`` with ``min_seeds`` finished seeds or more."""
     out = {}
@@ -78,8 +82,12 @@ def _rows(
 
 
 def few_demo_goal(
-    records: Sequence[RunRecord], tasks: Sequence[str], demos: int, row: Callable[[RunRecord], str | None],
-    *, min_seeds: int = GOAL_SEEDS,
+    records: Sequence[RunRecord],
+    tasks: Sequence[str],
+    demos: int,
+    row: Callable[[RunRecord], str | None],
+    *,
+    min_seeds: int = GOAL_SEEDS,
 ) -> str:
     """The few-demo goal per task: the best R² method (``r2``, ``stir2``, ``ibrl``, any recipe) at or above
     the best BC-alone row + 0.20 and the best ``rlpd`` row, means over the finished seeds.
@@ -201,13 +209,16 @@ def stability_goal(records: Sequence[RunRecord], tasks: Sequence[str], *, min_se
         "|---|---|---|---|",
     ]
     for task in (t for t in tasks if t in by):
-        meets, others = [], []
+        meets: list[str] = []
+        others: list[str] = []
         for label, runs in by[task].items():
             done = [r for r in runs if r.complete]
             if runs[0].method not in R2_METHODS or len(done) < min_seeds:
                 continue
             ok = sum(stable(r.steps, r.rates) for r in done)
-            (meets if ok == len(done) else others).append(f"`{label}`" + ("" if ok == len(done) else f" {ok}/{len(done)}"))
+            (meets if ok == len(done) else others).append(
+                f"`{label}`" + ("" if ok == len(done) else f" {ok}/{len(done)}")
+            )
         verdict = "met" if meets else "not met" if others else "not measured"
         lines.append(f"| {task} | {', '.join(meets) or '–'} | {', '.join(others) or '–'} | {verdict} |")
     return "\n".join(lines)

@@ -23,10 +23,11 @@ list of lists); a scalar fixes the setting for that product.
 
 **Rows, folders and where a row runs.** An entry of ``methods`` that names a ``method`` is a row of
 its own under the entry's name (a labelled recipe: ``r2-rel-ln: {method: r2, critic_layer_norm: true,
-env.relative_features: true}``); its runs go to ``<row>-seed<seed>``. An entry may also give its own
-``seeds`` and, under ``methods``, the ``tasks`` it runs on (a subset of the grid's); an entry of
-``tasks`` may give its ``folder`` (the name of the task's folder, default the task id made file-safe)
-and ``seeds``. A run of task T and method entry M has M's seeds, else T's, else the grid's.
+env.relative_features: true}``); its runs go to ``<row>-seed<seed>``. An entry of ``methods`` may also
+give the ``tasks`` it runs on (some of the grid's) and its ``seeds``: a list, or a mapping task -> seeds
+that says both (``seeds: {metaworld/reach-v3: [0, 1, 2], metaworld/sweep-into-v3: [0]}``). An entry of
+``tasks`` may give its ``folder`` (the task's folder name, default the task id made file-safe) and its
+``seeds``. A run of task T and method entry M has M's seeds, else T's, else the grid's.
 
 **Which value wins.** A setting can be spelled several ways: a learner setting as ``learning_rate``,
 ``hyper.learning_rate`` or inside ``hyper: {learning_rate: ...}``; an env option as ``env.x``,
@@ -83,8 +84,8 @@ _RESERVED = {
     "progress": "the grid shows one progress display",
     "threads": "each job runs on one torch thread",
 }
-_OPTIONS = ("recipe", "steps", "demos", "demo_episodes", "eval_every", "eval_episodes", "eval_seed")
-_OPTIONS += ("checkpoint_every",)
+_OPTIONS: tuple[str, ...] = ("recipe", "steps", "demos", "demo_episodes", "eval_every", "eval_episodes")
+_OPTIONS += ("eval_seed", "checkpoint_every")
 # The keys of a `tasks` or `methods` entry that place its runs rather than set what they train with.
 _OWN = {"tasks": ("folder", "seeds"), "methods": ("method", "seeds", "tasks")}
 
@@ -334,7 +335,9 @@ def _placement(label: str, own: Mapping[str, Any], tasks: Mapping[str, Any]) -> 
 def _known_tasks(where: str, names: Sequence[Any], tasks: Mapping[str, Any]) -> None:
     unknown = [t for t in names if t not in tasks]
     if unknown:
-        raise InvalidParameterError(f"grid: `{where}` names {unknown}, not among the grid's `tasks`: {', '.join(tasks)}")
+        raise InvalidParameterError(
+            f"grid: `{where}` names {unknown}, not among the grid's `tasks`: {', '.join(tasks)}"
+        )
 
 
 def _settings(where: str, value: Any) -> dict[str, Any]:

@@ -43,12 +43,14 @@ TASKS: tuple[str, ...] = (
 #: The stability goal's tasks.
 STABILITY_TASKS: tuple[str, ...] = TASKS[:3]
 #: The few-demo tasks (IBRL's and MoDem's Meta-World set): no paper column.
-FEW_DEMO_TASKS: tuple[str, ...] = tuple(f"metaworld/{t}-v3" for t in ("assembly", "box-close", "coffee-push", "stick-pull"))
+FEW_DEMO_TASKS: tuple[str, ...] = tuple(
+    f"metaworld/{t}-v3" for t in ("assembly", "box-close", "coffee-push", "stick-pull")
+)
 #: reach-v3's rows on Meta-World's hand-aimed demos (expert-v0) and on the fingers-aimed ones (-v1), one plot.
 EXPERT_ROWS = ("bconly", "bc", "bc-v1", "stir2", "stir2-v1", "stir2-ln", "stir2-ln-v1", "r2", "r2-v1")
 #: The few-demo glance's row order: BC alone, then the learners, each on the raw observation before the features.
-FEW_ROWS = ("bconly", "bconly-rel", "rlpd", "rlpd-rel", "r2", "r2-rel-ln", "stir2", "stir2-rel", "ibrl-rel")
-FEW_ROWS += ("ibrl-rel-bc20k",)
+FEW_ROWS: tuple[str, ...] = ("bconly", "bconly-rel", "rlpd", "rlpd-rel", "r2", "r2-rel-ln", "stir2", "stir2-rel")
+FEW_ROWS += ("ibrl-rel", "ibrl-rel-bc20k")
 #: The bootstrap resamples of the curves' bands.
 REPS = 2000
 #: Where things are, relative to the repository's root.
@@ -202,7 +204,9 @@ def page_blocks(records: Sequence[RunRecord], figure2: Sequence[RunRecord] = ())
         "table1-glance": table["glance"],
         "table1-paper-goal": paper_row_goal(main, TASKS),
         "table1-stability-goal": stability_goal(main, STABILITY_TASKS),
-        "table1-figures": "\n\n".join(_figure(f"{_safe(t)}.png", f"{t}: the methods on the paper's settings") for t in TASKS),
+        "table1-figures": "\n\n".join(
+            _figure(f"{_safe(t)}.png", f"{t}: the methods on the paper's settings") for t in TASKS
+        ),
         "table1-every": run_table(main, order=METHODS, tasks=TASKS, commits=True),
         "few-demo-glance": "\n\n".join(few_demo_glance(few, n) for n in counts),
         "few-demo-goal": "\n\n".join(few_demo_goal(few, FEW_DEMO_TASKS, n, few_demo_row(n)) for n in counts),
@@ -222,7 +226,8 @@ def commits_table(records: Sequence[RunRecord]) -> str:
     """Which runs ran at which commit: one line per commit, with its tasks.
 
     Example:
-        >>> recs = [RunRecord(f"t/r2-seed{s}", "metaworld/t", "r2", s, {}, info={"commit": "ab12cd34ef"}) for s in (0, 1)]
+        >>> info = {"commit": "ab12cd34ef"}
+        >>> recs = [RunRecord(f"t/r2-seed{s}", "metaworld/t", "r2", s, {}, info=info) for s in (0, 1)]
         >>> print(commits_table(recs).splitlines()[-1])
         | `ab12cd3` | 2 | metaworld/t (2) |
     """
@@ -247,7 +252,10 @@ def figure2_tables(records: Sequence[RunRecord]) -> str:
     """
     from r2wrap.bench.plots import figure2_points
 
-    panels = (("horizon", {"bonus_scale": 1}, "L (b at the bound)"), ("bonus_scale", {"horizon": 5}, "b / bound (L = 5)"))
+    panels = (
+        ("horizon", {"bonus_scale": 1}, "L (b at the bound)"),
+        ("bonus_scale", {"horizon": 5}, "b / bound (L = 5)"),
+    )
     out = []
     for key, fixed, header in panels:
         rows: dict[float, list[str]] = {}
@@ -295,7 +303,9 @@ def block_names(text: str, prefix: str = "results") -> list[str]:
 
 
 # ---------------------------------------------------------------------------------------------- figures
-def plots(records: Sequence[RunRecord], out: Path, *, reps: int = REPS, figure2: Sequence[RunRecord] = ()) -> list[Path]:
+def plots(
+    records: Sequence[RunRecord], out: Path, *, reps: int = REPS, figure2: Sequence[RunRecord] = ()
+) -> list[Path]:
     """The pages' figures under ``out``: ``<task>.png`` per Table 1 task (the methods on the paper's
     settings), ``<task>-<N>demos.png`` per few-demo task and demo count (every row: solid with the
     goal-relative features, dashed without), reach-v3's probes by family and its rows on each
@@ -336,7 +346,9 @@ def generate(
     for page in sorted((root / PAGES).glob("*.md")):
         written[page] = fill(page.read_text(), generated)
     if (root / README).is_file():
-        written[root / README] = fill((root / README).read_text(), {"glance": blocks(records)["glance"]}, "table1_report")
+        written[root / README] = fill(
+            (root / README).read_text(), {"glance": blocks(records)["glance"]}, "table1_report"
+        )
     for path, text in written.items():
         old = path.read_text() if path.is_file() else None
         if old != text:

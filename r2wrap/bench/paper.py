@@ -1,7 +1,7 @@
 """The paper's Table 1 (Bujalance & Moutarde, AAMAS 2023): final success / iterations to converge.
 
 Keyed by this project's task ids. The paper's RLBench rows stand beside the PyBullet rebuilds of the
-same tasks (``pybullet/...``), which run at smaller budgets (``benchmarks/table1.py`` says why), so a
+same tasks (``pybullet/...``), which run at smaller budgets (``benchmarks/table1.yaml`` says why), so a
 ``pybullet/...`` cell compares our task with RLBench's, not the same environment.
 """
 

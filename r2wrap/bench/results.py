@@ -112,7 +112,7 @@ def steps_to_threshold(steps: Sequence[float], rates: Sequence[float], threshold
 
 
 def stability(steps: Sequence[float], rates: Sequence[float], level: float = 0.90) -> tuple[int | None, float]:
-    """Issue 12's stability measure of one run: the first step at ``level`` or above, and the largest
+    """The stability measure of one run: the first step at ``level`` or above, and the largest
     drop between consecutive evaluations from there on (0.0 if none; ``(None, nan)`` if never reached).
 
     Example:

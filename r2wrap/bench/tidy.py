@@ -278,9 +278,7 @@ def read_results_csv(path: str | Path) -> list[RunRecord]:
     return list(records.values())
 
 
-def write_results_csv(
-    path: str | Path, records: Sequence[RunRecord], *, merge: bool = False
-) -> tuple[int, int]:
+def write_results_csv(path: str | Path, records: Sequence[RunRecord], *, merge: bool = False) -> tuple[int, int]:
     """Write ``records`` as a tidy ``results.csv`` at ``path``; returns (runs added, runs replaced).
 
     Note:
@@ -380,7 +378,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "before the tidy one (see --grid)",
     )
     p.add_argument("--out", required=True, metavar="CSV", help="the tidy results.csv to write")
-    p.add_argument("--merge", action="store_true", help="keep the runs already in CSV, replacing those of the same name")
+    p.add_argument(
+        "--merge", action="store_true", help="keep the runs already in CSV, replacing those of the same name"
+    )
     p.add_argument("--commit", help="the commit of runs whose folder has no source.txt")
     p.add_argument("--grid", metavar="GRID.yaml", help="for an earlier results.csv: the grid file its runs came from")
     args = p.parse_args(argv)
