@@ -65,6 +65,7 @@ class _Rows:
     stored_steps_to_end_unknown: int | None = None  # the value a buffer uses for "not known yet"
     cuts: NDArray[np.bool_] | None = None  # an SB3 buffer's dones & timeouts: the row is a time-limit cut
     ends: NDArray[np.bool_] | None = None  # an SB3 buffer's dones: the row ends its episode (or is cut)
+    after: NDArray[np.int64] | None = None  # the index of the same env column's next row (-1: none stored)
     timeouts_handled: bool = True  # False: the buffer reads a time limit as terminal (dones=1 alone)
 
 
@@ -151,6 +152,10 @@ def _from_sb3_buffer(buffer: Any, obs_key: str | None) -> _Rows:
     rows = _Rows(tags, rewards, where)
     dones = np.asarray(buffer.dones[:size], dtype=bool).reshape(-1)
     rows.ends = dones
+    nxt = np.arange(1, size + 1)
+    nxt[-1:] = 0 if buffer.full else -1  # a full ring's last row is followed by its first
+    after = (nxt[:, None] * n_envs + np.arange(n_envs)[None, :]).reshape(-1)
+    rows.after = np.where(np.repeat(nxt, n_envs) >= 0, after, -1)
     rows.timeouts_handled = bool(getattr(buffer, "handle_timeout_termination", True))
     # with handle_timeout_termination=False a cut is dones=1 alone in a plain SB3 buffer, either form in r2wrap's
     rows.cuts = dones & (np.asarray(buffer.timeouts[:size], dtype=bool).reshape(-1) | (not rows.timeouts_handled))
@@ -285,8 +290,8 @@ def assert_relabelled(
         of the same sub-env is stored was abandoned by a reset (a second ``learn()``, a resume): its
         rewards must be raw, and in an SB3 buffer its last stored row must be a cut (``dones=1,
         timeouts=1``; ``dones=1`` alone in a buffer with ``handle_timeout_termination=False``), as
-        must the final row of a truncated episode; a row with ``dones=1`` anywhere but an
-        episode's final or last stored step (an episode split in two) is a failure too. With
+        must the final row of a truncated episode; a row with ``dones=1`` whose env column goes
+        on with the same episode's next step (an episode split in two) is a failure too. With
         ``terminate_on_success=False`` (the wrapper's) every episode runs to the time limit and is
         no success, even when it succeeds on the last step: a truncation is never a success
         (:class:`r2wrap.episodes.EpisodeEnd`). Only what is stored is checked, so steps overwritten in a wrapped
@@ -354,9 +359,6 @@ def assert_relabelled(
         if step >= truth.length:
             raise InvalidParameterError(f"a stored transition has step {step}, past the end of {truth}")
     ended, abandoned = _ended_episodes(rows.tags, truths)
-    last_step: dict[tuple[int, int], int] = {}
-    for env_id, episode, step in rows.tags.tolist():
-        last_step[(env_id, episode)] = max(last_step.get((env_id, episode), -1), step)
     expected_cache: dict[tuple[int, int], list[float]] = {}
     problems: list[str] = []
     wrong_rewards = n_bonus = 0
@@ -383,7 +385,7 @@ def assert_relabelled(
             got = rows.rewards[i]
             problems.append(f"{rows.where[i]} {said}: reward {got:.6g}, expected {expected:.6g}")
         problems += _metadata_problems(rows, i, truth, step, is_ended, int(horizon), is_abandoned)
-        problems += _end_problems(rows, i, truth, step, said, is_ended, abandoned.get(key), last_step[key], envs)
+        problems += _end_problems(rows, i, truth, step, said, is_ended, abandoned.get(key), envs)
     if problems:
         shown = "\n  ".join(problems[:_SHOWN])
         more = f"\n  ... and {len(problems) - _SHOWN} more" if len(problems) > _SHOWN else ""
@@ -414,21 +416,23 @@ def _end_problems(
     said: str,
     ended: bool,
     abandoned_at: int | None,
-    last_stored: int,
     envs: Mapping[int, Any],
 ) -> list[str]:
-    """An SB3 buffer's episode ends: the cuts that must be there, and no end inside an episode."""
-    if rows.ends is None or rows.cuts is None:
+    """An SB3 buffer's episode ends: the cuts that must be there, and no end that splits an episode."""
+    if rows.ends is None or rows.cuts is None or rows.after is None:
         return []
-    final = step == truth.length - 1
-    truncated = ended and not truth.success and final and truth.length == _limit(envs, truth.env_id)
+    truncated = ended and not truth.success and step == truth.length - 1 and truth.length == _limit(envs, truth.env_id)
     must_cut = (abandoned_at is not None and step == abandoned_at) or (truncated and rows.timeouts_handled)
     if must_cut and not rows.cuts[i]:
         return [f"{rows.where[i]} {said}: not stored as a cut (dones=1, timeouts=1)"]
-    # An end may sit on an episode's final step or on its last stored one (a cut where a reset
-    # abandoned it, or was declared before the next step came); anywhere else it splits one episode.
-    if rows.ends[i] and not final and step != last_stored:
-        return [f"{rows.where[i]} {said}: stored as an episode end (dones=1) in the middle of its episode"]
+    # An end whose env column goes on with the same episode's next step splits one episode in two
+    # (a demo episode cut where its column ends is followed by something else, and is fine).
+    j = int(rows.after[i])
+    if rows.ends[i] and j >= 0 and rows.tags[j].tolist() == [truth.env_id, truth.episode, step + 1]:
+        return [
+            f"{rows.where[i]} {said}: stored as an episode end (dones=1) though {rows.where[j]} goes on with "
+            "its next step: the episode was split in two"
+        ]
     return []
 
 
