@@ -216,6 +216,7 @@ class EpisodeBoundaryMixin:
 
     pos: int
     n_envs: int
+    dones: np.ndarray
     timeouts: np.ndarray
     handle_timeout_termination: bool
     #: Class defaults, so buffers pickled before these existed still load and run.
@@ -242,7 +243,10 @@ class EpisodeBoundaryMixin:
         self._pos_after_add = self.pos
 
     def _running_envs(self) -> np.ndarray:
-        if self._open is None or self._pos_after_add != self.pos:
+        if self._open is None:  # pickled before these records existed: read the last row's dones
+            row = _last_row(self)  # type: ignore[arg-type]
+            return _NONE if row is None else np.flatnonzero(self.dones[row] == 0)
+        if self._pos_after_add != self.pos:
             return _NONE
         return np.flatnonzero(self._open)
 
