@@ -86,7 +86,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
         rows = list(csv.DictReader(f))
     for r in rows:
         for column in TIMING_COLUMNS:  # the columns that measure time
-            r.pop(column)
+            r.pop(column, None)
     return rows
 
 

@@ -1,8 +1,11 @@
 """Grids of training runs on a local process pool or a Ray cluster, and their aggregate statistics.
 
 ``r2wrap bench run GRID.yaml`` expands a grid file (:mod:`r2wrap.bench.grid`) into run folders,
-``r2wrap bench report DIR`` turns them into ``results.csv``, a Table 1 and rliable aggregates.
-Only :mod:`r2wrap.bench.grid` and :mod:`r2wrap.bench.results` load without the optional extras.
+``r2wrap bench report DIR`` turns them into the tidy ``results.csv`` (:mod:`r2wrap.bench.tidy`: one
+row per evaluation, with each run's settings and commit), a Table 1 and rliable aggregates, and
+``python -m r2wrap.bench.pages`` makes the results pages from the committed tables
+(:mod:`r2wrap.bench.goals` judges their goals). Only :mod:`r2wrap.bench.grid`,
+:mod:`r2wrap.bench.results` and :mod:`r2wrap.bench.tidy` load without the optional extras.
 """
 
 from __future__ import annotations
