@@ -10,7 +10,9 @@ __all__ = [
     "BonusAboveBoundError",
     "CorruptDatasetError",
     "DependencyNotInstalled",
+    "GammaMismatchError",
     "InvalidParameterError",
+    "MissingGammaError",
     "MissingSuccessSignalError",
     "NoDemonstrationsError",
     "R2Error",
@@ -30,6 +32,14 @@ class InvalidParameterError(R2Error, ValueError):
 
 class BonusAboveBoundError(InvalidParameterError):
     """The bonus exceeds the bound of the paper's eq. (1), which would change the optimal policy."""
+
+
+class MissingGammaError(InvalidParameterError):
+    """A buffer whose contents depend on γ was built without ``gamma``; the message shows what to write."""
+
+
+class GammaMismatchError(InvalidParameterError):
+    """A replay buffer's γ is not the model's; the message names both and what to write."""
 
 
 class MissingSuccessSignalError(R2Error, KeyError):

@@ -208,7 +208,9 @@ def test_callback_with_r2_buffer_is_refused() -> None:
 def test_env_without_success_signal_is_explained() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    env = DummyVecEnv([lambda: TaggedEnv(success_key=None, max_episode_steps=3)])
+    env = DummyVecEnv(
+        [lambda: TaggedEnv(success_key=None, success_at=2, terminate_on_success=True, max_episode_steps=3)]
+    )
     model = SAC("MlpPolicy", env, **small())
     with pytest.raises(r2wrap.MissingSuccessSignalError, match="RewardRelabelWrapper"):
         model.learn(5, callback=R2Callback(bonus=1.0))

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import r2wrap
 from r2wrap import MissingSuccessSignalError
 from r2wrap.episodes import EpisodeEnd
 from r2wrap.sb3 import R2ReplayBuffer
@@ -64,3 +65,28 @@ def test_callback_learns_through_time_limit_truncations_without_success_key() ->
     callback = R2Callback(horizon=2, bonus=1.0)
     model.learn(7, callback=callback)
     assert (callback.schedule.episodes, callback.relabelled_episodes) == (2, 0)
+
+
+def test_buffer_declared_without_success_signal_stores_a_terminal_step_as_a_failure() -> None:
+    buf = R2ReplayBuffer(10, SPACE, SPACE, device="cpu", horizon=2, bonus=5.0, gamma=0.9, success_signal=False)
+    for t in range(3):
+        done = t == 2
+        buf.add(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), np.ones(1), np.array([done]), [{}])
+    assert buf.rewards[:3, 0].tolist() == [1.0, 1.0, 1.0]  # no bonus: a failure
+    assert (buf.schedule.episodes, buf.relabelled_episodes) == (1, 0)
+    with pytest.raises(r2wrap.InvalidParameterError, match="success_signal"):
+        R2ReplayBuffer(10, SPACE, SPACE, device="cpu", bonus=5.0, success_signal="no")
+
+
+def test_callback_declared_without_success_signal_learns_through_terminal_steps_without_a_key() -> None:
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from r2wrap.sb3 import R2Callback
+    from r2wrap.testing.envs import TaggedEnv
+
+    env = DummyVecEnv([lambda: TaggedEnv(success_key=None, success_at=2, terminate_on_success=True)])
+    model = SAC("MlpPolicy", env, learning_starts=100, buffer_size=50, gamma=0.9, seed=0)
+    cb = R2Callback(horizon=1, bonus=1.0, success_signal=False, adaptive=False, decay=False)
+    model.learn(6, callback=cb)
+    assert cb.schedule.episodes == 3 and cb.schedule.success_rate == 0.0

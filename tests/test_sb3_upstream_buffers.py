@@ -106,6 +106,15 @@ FAMILIES = (
         },
         r2=True,
     ),
+    Family(  # an env declared to report no success: SB3's terminal steps are failures, nothing refused
+        "R2NoSuccessSignal",
+        {
+            "ReplayBuffer": stand_in(R2ReplayBuffer, gamma=GAMMA, success_signal=False),
+            "DictReplayBuffer": stand_in(R2DictReplayBuffer, gamma=GAMMA, success_signal=False),
+            "NStepReplayBuffer": stand_in(R2NStepReplayBuffer, gamma=GAMMA, success_signal=False),
+        },
+        r2=False,
+    ),
     Family(
         "DemoMix",
         {

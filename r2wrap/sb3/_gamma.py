@@ -19,20 +19,12 @@ from typing import Any
 import numpy as np
 
 from r2wrap.bound import check_bonus, validate_gamma
-from r2wrap.errors import InvalidParameterError
+from r2wrap.errors import GammaMismatchError, MissingGammaError
 
 __all__ = ["GammaMismatchError", "MissingGammaError", "buffer_gammas", "check_buffer_gamma", "require_gamma"]
 
 #: The attributes that carry a buffer's γ: the R² bound's, SB3's n-step discount, the stored returns'.
 GAMMA_ATTRS = ("bound_gamma", "gamma", "return_gamma")
-
-
-class MissingGammaError(InvalidParameterError):
-    """A buffer whose contents depend on γ was built without ``gamma``; the message shows what to write."""
-
-
-class GammaMismatchError(InvalidParameterError):
-    """A replay buffer's γ is not the model's; the message names both and what to write."""
 
 
 def _kwargs_text(options: Mapping[str, Any], gamma: str) -> str:
@@ -53,7 +45,7 @@ def require_gamma(gamma: Any, owner: str, why: str, options: Mapping[str, Any] |
         >>> require_gamma(None, "R2ReplayBuffer", "the default bonus of eq. (1)", {"horizon": 5})
         Traceback (most recent call last):
         ...
-        r2wrap.sb3._gamma.MissingGammaError: R2ReplayBuffer needs `gamma`, the learner's discount, for the default
+        r2wrap.errors.MissingGammaError: R2ReplayBuffer needs `gamma`, the learner's discount, for the default
         bonus of eq. (1). Received None. ... write replay_buffer_kwargs=dict(horizon=5, gamma=<the model's gamma>), ...
 
     Raises:
@@ -115,7 +107,7 @@ def check_buffer_gamma(model: Any) -> None:
         >>> check_buffer_gamma(model)  # SB3's n-step default, 0.99
         Traceback (most recent call last):
         ...
-        r2wrap.sb3._gamma.GammaMismatchError: model.replay_buffer (NStepReplayBuffer) holds gamma=0.99 but the
+        r2wrap.errors.GammaMismatchError: model.replay_buffer (NStepReplayBuffer) holds gamma=0.99 but the
         model's gamma is 0.95: ... Write replay_buffer_kwargs=dict(..., gamma=0.95)
 
     Raises:

@@ -36,7 +36,9 @@ class R2BufferMixin(EpisodeBoundaryMixin):
 
         How each episode ended is :class:`r2wrap.episodes.EpisodeEnd`: only ``SUCCESS`` (a done
         step that is not SB3's ``TimeLimit.truncated``, with success in its info) gets the bonus;
-        a success on a time-limit step is a truncation, never a success. An episode abandoned by
+        a success on a time-limit step is a truncation, never a success. A terminal step needs a success
+        key in its info (else :class:`~r2wrap.errors.MissingSuccessSignalError`); ``success_signal=False``
+        declares an env that reports none, whose terminal steps are then failures. An episode abandoned by
         a reset gets no bonus and ζ does not record it; its last row becomes a cut
         (``dones=1, timeouts=1``). Abandonments are declared where the reset is known, never guessed
         from the observations (:mod:`r2wrap.sb3.boundaries`): :class:`r2wrap.sb3.EpisodeCutCallback`
@@ -67,9 +69,12 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         schedule: BonusSchedule | None = None,
         mode: Mode = "add",
         schedule_kwargs: dict[str, Any] | None = None,
+        success_signal: bool = True,
         **kwargs: Any,
     ) -> None:
         horizon, mode = validate_horizon(horizon), validate_mode(mode)  # named before a missing gamma is
+        if not isinstance(success_signal, bool):
+            raise InvalidParameterError(f"`success_signal` should be True or False. Received {success_signal!r}")
         success_reward = validate_success_reward(success_reward)
         nstep = isinstance(self, NStepReplayBuffer)
         if gamma is not None or nstep or (bonus is None and schedule is None):
@@ -88,6 +93,7 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         self.bound_gamma = gamma
         self.allow_above_bound = bool((schedule_kwargs or {}).get("allow_above_bound", False))
         self.horizon, self.mode, self.success_reward = horizon, mode, success_reward
+        self.success_signal = success_signal  # False: a terminal step without a success key is a failure
         self.schedule = make_schedule(
             schedule, bonus, self.horizon, success_reward, gamma, owner=type(self).__name__, **(schedule_kwargs or {})
         )
@@ -139,7 +145,7 @@ class R2BufferMixin(EpisodeBoundaryMixin):
                 f"`reward` should be finite. Received {np.asarray(reward).tolist()}; the transition was not stored"
             )
         done = np.asarray(done, dtype=bool).reshape(self.n_envs)
-        ends = [step_end(infos[e], int(e)) for e in np.flatnonzero(done)]
+        ends = [step_end(infos[e], int(e), success_signal=self.success_signal) for e in np.flatnonzero(done)]
         super().add(obs, next_obs, action, reward, done, infos)  # abandoned episodes are cut in here
         self.raw_rewards[row] = np.asarray(reward, dtype=np.float32).reshape(self.n_envs)
         self.steps_to_end[row], self.is_demo[row], self.bonus_mask[row] = -1, False, False

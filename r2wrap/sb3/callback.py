@@ -158,6 +158,8 @@ class R2Callback(_LearnStart):
         success_reward: R for the bound (default: read from the :class:`r2wrap.RewardRelabelWrapper`
             inside the env, else 100).
         allow_above_bound: warn instead of raising when b is above eq. (1).
+        success_signal: False for an env that reports no success: its terminal steps are failures
+            (default: a terminal step without ``is_success``/``success`` raises).
         **schedule_kwargs: window, adaptive, decay, patience, decay_episodes, min_improvement.
 
     Raises:
@@ -174,10 +176,14 @@ class R2Callback(_LearnStart):
         mode: Mode = "add",
         success_reward: float | None = None,
         allow_above_bound: bool = False,
+        success_signal: bool = True,
         verbose: int = 0,
         **schedule_kwargs: Any,
     ) -> None:
         super().__init__(verbose)
+        if not isinstance(success_signal, bool):
+            raise InvalidParameterError(f"`success_signal` should be True or False. Received {success_signal!r}")
+        self.success_signal = success_signal
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
         self._bonus = None if bonus is None else validate_bonus(bonus)
@@ -285,7 +291,9 @@ class R2Callback(_LearnStart):
 
     def _relabel(self, ended: list[int], infos: list[dict[str, Any]]) -> None:
         bonus = self.schedule.value  # one value for every episode that ends in this step
-        outcomes = [step_end(infos[e], e) for e in ended]  # a time-limit step is never a success
+        outcomes = [
+            step_end(infos[e], e, success_signal=self.success_signal) for e in ended
+        ]  # a time-limit step is never a success
         for e, end in zip(ended, outcomes, strict=True):
             idx = np.asarray(self._rows[e], dtype=np.int64)[:-1]  # the last row is this step: it keeps R
             if end.success and idx.size and bonus > 0:
