@@ -84,3 +84,14 @@ def test_run_folder_from_before_recipes_resumes_with_the_paper_settings(tmp_path
     assert "recipe" not in yaml.safe_load(run.config_yaml.read_text())["options"]
     back = TrainConfig.from_dict({**run.read_config()["options"], "run_dir": str(run.path)})
     assert back.recipe == "paper" and back.env_options == {} and back.hyper == {"critic_layer_norm": False}
+
+
+def test_an_old_run_config_given_as_config_trains_with_the_paper_settings(tmp_path: Path) -> None:
+    from r2wrap.cli.main import build_parser
+    from r2wrap.cli.train import build_config
+
+    old = tmp_path / "config.yaml"
+    old.write_text(f"options:\n  task: metaworld/button-press-v3\n  method: r2\n  demos: {DEMOS}\n  steps: 300\n")
+    cfg = build_config(build_parser().parse_args(["train", "--config", str(old)]))
+    assert cfg.recipe == "paper" and cfg.env_options == {} and cfg.steps == 300
+    assert build_config(build_parser().parse_args(["train", "--config", str(old), "--recipe", "best"])).recipe == "best"

@@ -114,6 +114,7 @@ def build_config(args: argparse.Namespace) -> Any:
     if "options" in values and isinstance(values["options"], dict):  # a run's config.yaml
         values = dict(values["options"])
         values.pop("run_dir", None)
+        values.setdefault("recipe", "paper")  # a run from before recipes ran the paper's settings
     values["hyper"] = dict(values.get("hyper") or {})
     values["env_options"] = dict(values.get("env_options") or {})
     if args.task is not None:
