@@ -2,8 +2,10 @@
 
 SB3's ``SAC.train`` is one monolithic loop, so the learners cannot change its critic target or its
 actor loss by overriding a method. :class:`HookedSAC` restates that loop (SB3 2.9.2, same order of
-operations: entropy coefficient, critic, actor, Polyak update) with five hooks; with none
-overridden it is SB3's SAC update, which ``tests/test_baselines_core.py`` checks step by step.
+operations: entropy coefficient, critic, actor, Polyak update) with hooks; with none overridden it
+is SB3's SAC update, which ``tests/test_baselines_core.py`` checks step by step and
+``tests/test_baselines_sb3_restatement.py`` pins to SB3's source. Every learner here (RLPD and IBRL
+included) is a set of hook implementations on this one ``train``.
 """
 
 from __future__ import annotations
@@ -106,6 +108,9 @@ class HookedSAC(SAC):
           (SAC-fD's n-step TD loss).
         - ``_extra_actor_losses(batch) -> dict``: added to the actor loss (SAC-BC's BC loss).
         - ``_actor_q(q_pi) -> (B, 1)``: the critics' values the actor maximises (min; RLPD: mean).
+        - ``_critic_updates_per_actor_update(gradient_steps) -> int``: 1 (SAC); RLPD: all of them,
+          then one actor update.
+        - ``_start_update(gradient_steps)``: at the start of each ``train`` call (IBRL's logging).
 
         The extra terms are logged under ``train/<name>``, as are values passed to ``_log``.
         ``demo_relabel`` says whether :meth:`add_demonstrations` writes R² labels.
@@ -171,8 +176,26 @@ class HookedSAC(SAC):
         """Log ``value`` under ``train/<key>`` (the mean over this ``train`` call)."""
         self._logs[key].append(float(value))
 
+    def _critic_updates_per_actor_update(self, gradient_steps: int) -> int:
+        """How many critic updates come before each actor update in a ``train(gradient_steps)`` call.
+
+        1 (SAC: each minibatch updates the critic, then the actor); RLPD: ``gradient_steps`` (all the
+        critic updates, then one actor update on the last minibatch).
+        """
+        return 1
+
+    def _start_update(self, gradient_steps: int) -> None:
+        """Called at the start of each ``train`` call, before any minibatch (IBRL logs its acting share)."""
+
     # -- SB3's update, with the hooks ------------------------------------------------------------
+    def _current_ent_coef(self) -> th.Tensor:
+        """α now, detached (SB3 detaches it so that the other losses leave it alone)."""
+        if self.ent_coef_optimizer is None or self.log_ent_coef is None:
+            return self.ent_coef_tensor
+        return th.exp(self.log_ent_coef.detach())
+
     def _ent_coef_step(self, log_prob: th.Tensor) -> th.Tensor:
+        """One update of α on ``log_prob`` (when it is learnt); returns α as it was before the update."""
         if self.ent_coef_optimizer is None or self.log_ent_coef is None:
             return self.ent_coef_tensor
         # Detached so the other losses leave it alone (rail-berkeley/softlearning#60), as SB3.
@@ -183,6 +206,13 @@ class HookedSAC(SAC):
         loss.backward()
         self.ent_coef_optimizer.step()
         return ent_coef
+
+    def _policy_sample(self, batch: Batch) -> tuple[th.Tensor, th.Tensor]:
+        """``ã ~ π(·|s)`` on the batch's states and its (B, 1) log-probability, for the actor and α losses."""
+        if self.use_sde:  # `log_std` may have changed since the last update: new noise, as SB3
+            self.actor.reset_noise()
+        actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
+        return actions_pi, log_prob.reshape(-1, 1)
 
     def _critic_step(self, batch: Batch, ent_coef: th.Tensor) -> None:
         with th.no_grad():
@@ -211,38 +241,76 @@ class HookedSAC(SAC):
         return gap  # type: ignore[return-value]
 
     def _actor_step(self, batch: Batch, actions_pi: th.Tensor, log_prob: th.Tensor, ent_coef: th.Tensor) -> None:
-        q_pi = th.cat(self.critic(batch.observations, actions_pi), dim=1)
-        loss = (ent_coef * log_prob - self._actor_q(q_pi)).mean()
-        self._log("actor_sac_loss", loss.item())
-        for name, extra in self._extra_actor_losses(batch).items():
-            self._log(name, extra.item())
-            loss = loss + extra
-        self._log("actor_loss", loss.item())
-        self.actor.optimizer.zero_grad()
-        loss.backward()
+        # The actor loss reaches the critic's weights only to give them gradients that the critic's
+        # next zero_grad() drops (SB3 computes them all the same): the critic's own parameters are
+        # left out of this backward pass, which changes no value and saves its weight gradients.
+        frozen = _critic_own_parameters(self.critic)
+        for p in frozen:
+            p.requires_grad_(False)
+        try:
+            q_pi = th.cat(self.critic(batch.observations, actions_pi), dim=1)
+            loss = (ent_coef * log_prob - self._actor_q(q_pi)).mean()
+            self._log("actor_sac_loss", loss.item())
+            for name, extra in self._extra_actor_losses(batch).items():
+                self._log(name, extra.item())
+                loss = loss + extra
+            self._log("actor_loss", loss.item())
+            self.actor.optimizer.zero_grad()
+            loss.backward()
+        finally:
+            for p in frozen:
+                p.requires_grad_(True)
         self.actor.optimizer.step()
 
+    def _target_update(self) -> None:
+        """SB3's Polyak update of the target critics (``polyak_update``), one foreach call per operation."""
+        params: list[th.Tensor] = list(self.critic.parameters())
+        targets: list[th.Tensor] = list(self.critic_target.parameters())
+        if len(params) != len(targets):
+            raise ValueError(f"the critic has {len(params)} parameters, its target {len(targets)}")
+        with th.no_grad():  # the same two operations per tensor as polyak_update: t·(1 − τ), then + τ·p
+            th._foreach_mul_(targets, 1 - self.tau)
+            th._foreach_add_(targets, params, alpha=self.tau)
+        if self.batch_norm_stats:
+            polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)  # SB3 GH#996
+
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
-        """SB3 2.9.2's ``SAC.train``, with the hooks."""
+        """SB3 2.9.2's ``SAC.train``, with the hooks (and RLPD's several critic updates per actor update).
+
+        Note:
+            With one critic update per actor update this is SB3's loop, step for step: sample, draw
+            ``ã ~ π`` on the batch, update α, the critic, the actor, then the target critics. With
+            ``k`` = :meth:`_critic_updates_per_actor_update` > 1, each group of ``k`` minibatches
+            updates the critic (and its target) ``k`` times, and then ``ã``, α and the actor on the
+            group's last minibatch (RLPD's order). α in every loss is its value before its update.
+        """
         self.policy.set_training_mode(True)
         optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
         self._update_learning_rate(optimizers)
+        _foreach_optimizers(optimizers)
         self._logs = defaultdict(list)
+        self._start_update(gradient_steps)
+        k = max(1, self._critic_updates_per_actor_update(gradient_steps))
         for gradient_step in range(gradient_steps):
             batch = self._sample(batch_size)
-            if self.use_sde:
-                self.actor.reset_noise()
-            actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
-            log_prob = log_prob.reshape(-1, 1)
-            ent_coef = self._ent_coef_step(log_prob)
-            self._log("ent_coef", ent_coef.item())
+            actor_turn = (gradient_step + 1) % k == 0
+            if actor_turn and k == 1:  # SB3's order: ã and α's update come before the critic's
+                actions_pi, log_prob = self._policy_sample(batch)
+                ent_coef = self._ent_coef_step(log_prob)
+                self._log("ent_coef", ent_coef.item())
+            else:
+                ent_coef = self._current_ent_coef()
             self._critic_step(batch, ent_coef)
-            self._actor_step(batch, actions_pi, log_prob, ent_coef)
             if gradient_step % self.target_update_interval == 0:
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)  # SB3 GH#996
+                self._target_update()
+            if actor_turn:
+                if k > 1:
+                    actions_pi, log_prob = self._policy_sample(batch)
+                    ent_coef = self._ent_coef_step(log_prob)
+                    self._log("ent_coef", ent_coef.item())
+                self._actor_step(batch, actions_pi, log_prob, ent_coef)
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         for key, values in self._logs.items():
@@ -250,3 +318,24 @@ class HookedSAC(SAC):
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_logs"]
+
+
+def _critic_own_parameters(critic: Any) -> list[th.Tensor]:
+    """The parameters the critic's optimizer updates (SB3 leaves out a features extractor shared with the actor)."""
+    optimizer = getattr(critic, "optimizer", None)
+    if optimizer is None:  # a stand-in critic without an optimizer (the tests' stubs)
+        return []
+    return [p for group in optimizer.param_groups for p in group["params"] if p.requires_grad]
+
+
+def _foreach_optimizers(optimizers: list[Any]) -> None:
+    """Run the optimizers' per-tensor updates as foreach calls where the user has not chosen.
+
+    Torch's Adam (and its kin) picks the foreach implementation only for CUDA tensors; on a CPU it
+    loops over the tensors in Python. The foreach form makes the same operations per tensor (the
+    same values, bit for bit), with less Python per step.
+    """
+    for optimizer in optimizers:
+        for group in optimizer.param_groups:
+            if group.get("foreach", False) is None and not group.get("fused") and not group.get("differentiable"):
+                group["foreach"] = True

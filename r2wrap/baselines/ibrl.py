@@ -363,9 +363,9 @@ class IBRL(HookedSAC):
         self._log("bc_loss", loss.item())
         return {**out, "bc_term": self.lambda_bc * loss}
 
-    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
-        """HookedSAC's update; also logs ``train/bc_chosen`` for the actions collected since the last call."""
+    def _start_update(self, gradient_steps: int) -> None:
+        """Log ``train/bc_chosen`` for the actions collected since the last update."""
+        super()._start_update(gradient_steps)
         n_bc, n = self.policy.reset_bc_counts()
         if n:  # a running mean until the logger's next dump (one action per call with train_freq=1)
             self.logger.record_mean("train/bc_chosen", n_bc / n)
-        super().train(gradient_steps, batch_size)

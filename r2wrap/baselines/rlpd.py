@@ -12,15 +12,12 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections import defaultdict
 from typing import Any
 
-import numpy as np
 import torch as th
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
@@ -54,8 +51,11 @@ class EnsembleLinear(nn.Module):
         self.weight = nn.Parameter(th.empty(n, in_features, out_features).uniform_(-bound, bound))
         self.bias = nn.Parameter(th.empty(n, 1, out_features).uniform_(-bound, bound))
 
-    def forward(self, x: th.Tensor) -> th.Tensor:
-        return th.baddbmm(self.bias, x, self.weight)
+    def forward(self, x: th.Tensor, members: th.Tensor | None = None) -> th.Tensor:
+        """``x`` (n, B, in) through each member; with ``members`` (k indices), (k, B, in) through those."""
+        if members is None:
+            return th.baddbmm(self.bias, x, self.weight)
+        return th.baddbmm(self.bias[members], x, self.weight[members])
 
 
 class EnsembleLayerNorm(nn.Module):
@@ -67,8 +67,10 @@ class EnsembleLayerNorm(nn.Module):
         self.weight = nn.Parameter(th.ones(n, 1, features))
         self.bias = nn.Parameter(th.zeros(n, 1, features))
 
-    def forward(self, x: th.Tensor) -> th.Tensor:
-        return F.layer_norm(x, (self.features,), eps=self.eps) * self.weight + self.bias
+    def forward(self, x: th.Tensor, members: th.Tensor | None = None) -> th.Tensor:
+        """As :class:`EnsembleLinear`: all members, or the ``members`` given."""
+        weight, bias = (self.weight, self.bias) if members is None else (self.weight[members], self.bias[members])
+        return F.layer_norm(x, (self.features,), eps=self.eps) * weight + bias
 
 
 class LayerNormContinuousCritic(ContinuousCritic):
@@ -141,6 +143,30 @@ class LayerNormContinuousCritic(ContinuousCritic):
             features = self.extract_features(obs, self.features_extractor)
         return self._q_values(features, actions)
 
+    def member_values(self, obs: th.Tensor, actions: th.Tensor, members: th.Tensor) -> th.Tensor:
+        """The (B, k) values of the critics ``members`` (k indices), in that order; the others are not computed.
+
+        Each member's values are the ones :meth:`forward` gives it (the same operations on the same
+        weights): RLPD's TD target uses 2 of 10 critics, and computing only those two is what
+        makes a 10-critic target cost little more than SAC's.
+
+        Example:
+            >>> import gymnasium as gym
+            >>> from stable_baselines3.common.torch_layers import FlattenExtractor
+            >>> obs = gym.spaces.Box(-1, 1, (3,)); act = gym.spaces.Box(-1, 1, (1,))
+            >>> critic = LayerNormContinuousCritic(obs, act, [8], FlattenExtractor(obs), 3, n_critics=4)
+            >>> s, a = th.randn(5, 3), th.randn(5, 1)
+            >>> th.equal(critic.member_values(s, a, th.tensor([3, 1])), th.cat(critic(s, a), dim=1)[:, [3, 1]])
+            True
+        """
+        with th.set_grad_enabled(not self.share_features_extractor):
+            features = self.extract_features(obs, self.features_extractor)
+        x = th.cat([features, actions], dim=1)
+        x = x.unsqueeze(0).expand(len(members), *x.shape)
+        for layer in self.ensemble:
+            x = layer(x, members) if isinstance(layer, EnsembleLinear | EnsembleLayerNorm) else layer(x)
+        return x.squeeze(-1).T
+
     def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """The first critic's value (TD3's actor loss), as SB3's."""
         with th.no_grad():
@@ -186,7 +212,8 @@ class RLPD(HookedSAC):
         - each call of ``train(gradient_steps)`` makes ``gradient_steps`` critic updates (each its
           own minibatch, Polyak update after each) and then **one** actor update and one entropy
           coefficient update on the last minibatch (RLPD's ``update``: the update-to-data ratio
-          applies to the critic);
+          applies to the critic; HookedSAC's ``train`` with
+          ``_critic_updates_per_actor_update`` = ``gradient_steps``);
         - the actor maximises the **mean** of the critics (RLPD's ``qs.mean(axis=0)``), not their min.
 
         The rewards are the env's (no R² labels): this is the method a user would pick instead of R².
@@ -238,45 +265,19 @@ class RLPD(HookedSAC):
 
     def _soft_value(self, observations: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
         actions, log_prob = self.actor.action_log_prob(observations)
-        q = th.cat(self.critic_target(observations, actions), dim=1)
-        k = self.target_critics
-        if k is not None and k < q.shape[1]:
+        critic, k = self.critic_target, self.target_critics
+        n = critic.n_critics
+        if k is None or k >= n:
+            q = th.cat(critic(observations, actions), dim=1)
+        elif isinstance(critic, LayerNormContinuousCritic):  # only the drawn members are computed
+            q = critic.member_values(observations, actions, th.randperm(n)[:k])
+        else:
+            q = th.cat(critic(observations, actions), dim=1)
             q = q[:, th.randperm(q.shape[1])[:k].to(q.device)]
         return th.min(q, dim=1, keepdim=True)[0] - ent_coef * log_prob.reshape(-1, 1)
 
     def _actor_q(self, q_pi: th.Tensor) -> th.Tensor:
         return q_pi.mean(dim=1, keepdim=True)
 
-    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
-        """``gradient_steps`` critic updates, then one actor and one entropy-coefficient update."""
-        self.policy.set_training_mode(True)
-        optimizers = [self.actor.optimizer, self.critic.optimizer]
-        if self.ent_coef_optimizer is not None:
-            optimizers += [self.ent_coef_optimizer]
-        self._update_learning_rate(optimizers)
-        self._logs = defaultdict(list)
-        ent_coef = self._current_ent_coef()
-        batch = None
-        for gradient_step in range(gradient_steps):
-            batch = self._sample(batch_size)
-            self._critic_step(batch, ent_coef)
-            if gradient_step % self.target_update_interval == 0:
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
-        if batch is not None:
-            if self.use_sde:
-                self.actor.reset_noise()
-            actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
-            log_prob = log_prob.reshape(-1, 1)
-            ent_coef = self._ent_coef_step(log_prob)
-            self._log("ent_coef", ent_coef.item())
-            self._actor_step(batch, actions_pi, log_prob, ent_coef)
-        self._n_updates += gradient_steps
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        for key, values in self._logs.items():
-            self.logger.record(f"train/{key}", np.mean(values))
-
-    def _current_ent_coef(self) -> th.Tensor:
-        if self.ent_coef_optimizer is None or self.log_ent_coef is None:
-            return self.ent_coef_tensor
-        return th.exp(self.log_ent_coef.detach())
+    def _critic_updates_per_actor_update(self, gradient_steps: int) -> int:
+        return gradient_steps
