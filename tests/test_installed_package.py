@@ -117,7 +117,7 @@ def test_version_agrees_with_the_wheel(dist: Path, venv: Path, user: tuple[Path,
 
 def test_readme_sb3_quick_start(user: tuple[Path, dict[str, str]]) -> None:
     cwd, env = user
-    code = readme_block("## Quick start: SB3 SAC with R²")
+    code = readme_block("## Quick start: SB3 with the callback")
     assert "gamma=0.95" in code and 'r2wrap.datasets.load("r2wrap/metaworld-button-press-v3/expert-v0")' in code
     (cwd / "quick_start.py").write_text(code)
     out = _run(["python", "quick_start.py"], cwd=cwd, env=env)

@@ -346,9 +346,8 @@ def generate(
     for page in sorted((root / PAGES).glob("*.md")):
         written[page] = fill(page.read_text(), generated)
     if (root / README).is_file():
-        written[root / README] = fill(
-            (root / README).read_text(), {"glance": blocks(records)["glance"]}, "table1_report"
-        )
+        readme = {"glance": blocks(records)["glance"], "paper-goal": generated["table1-paper-goal"]}
+        written[root / README] = fill((root / README).read_text(), readme, "table1_report")
     for path, text in written.items():
         old = path.read_text() if path.is_file() else None
         if old != text:
