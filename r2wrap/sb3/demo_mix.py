@@ -19,6 +19,7 @@ from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
 from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.sb3.buffer import R2BufferMixin, R2NStepReplayBuffer, R2ReplayBuffer
+from r2wrap.sb3.success_store import SuccessRecorderMixin, SuccessShelf, used_rows, validate_success_store, write_shelf
 from r2wrap.transitions import Transitions
 
 __all__ = [
@@ -28,11 +29,31 @@ __all__ = [
     "R2DemoMixNStepReplayBuffer",
     "R2DemoMixReplayBuffer",
     "demo_rows",
+    "open_demos",
     "validate_demo_fraction",
 ]
 
 # Options of the R² bonus that the demo store must not get: it shares the online buffer's schedule.
 _SCHEDULE_KEYS = ("bonus", "schedule", "schedule_kwargs")
+
+
+def open_demos(demos: Any) -> Any:
+    """``demos`` as :func:`r2wrap.sb3.add_demonstrations` takes them: a dataset id is loaded first.
+
+    Note:
+        A string is an r2wrap (Minari) dataset id, loaded with :func:`r2wrap.datasets.load` (its
+        digest checked); anything else (a ``MinariDataset``, episodes, ``Transitions``) is returned as
+        it is. An id keeps ``replay_buffer_kwargs`` small and readable (an rl-zoo3 YAML can name it);
+        ``Cls.load`` reads the dataset again, so it must be found then too.
+
+    Raises:
+        InvalidParameterError: an id found nowhere (the message names every place looked in).
+    """
+    if isinstance(demos, str):
+        from r2wrap.datasets import load
+
+        return load(demos)
+    return demos
 
 
 def validate_demo_fraction(demo_fraction: object) -> float:
@@ -97,7 +118,7 @@ def _grown(store: ReplayBuffer, extra: int) -> ReplayBuffer:
     return grown
 
 
-class DemoMixMixin:
+class DemoMixMixin(SuccessRecorderMixin):
     """Keeps demonstrations in a store of their own and draws a fixed share of every batch from it.
 
     Note:
@@ -126,6 +147,22 @@ class DemoMixMixin:
         n-step sums stay inside demo episodes. ``size()`` counts online rows, as SB3 reads it;
         ``demo_size()`` counts demo rows. ``reset()`` clears the online rows, with every record the
         buffer keeps of them (:meth:`r2wrap.sb3.R2BufferMixin.reset`), and keeps the demos.
+
+        ``demos=`` takes a dataset id too (``"r2wrap/metaworld-button-press-v3/expert-v0"``, loaded
+        with :func:`r2wrap.datasets.load`), and the dataset's own R (its metadata
+        ``success_reward``) is read as :func:`r2wrap.sb3.add_demonstrations` reads it: it sets the
+        bonus bound of a plain store and must agree with an R² buffer's ``success_reward``.
+
+        ``success_store=K`` (transitions, default 0: off) writes each successful online episode
+        into the store too, as it ends (the paper, Section 2: a success is relabelled as a
+        demonstration is), with ``demo_options`` as the demos: R² labels from the one schedule in
+        an R² buffer, the same bonus or raw rewards in a plain one. At most K transitions of the
+        store come from online successes: a new one evicts the oldest online-sourced episodes, never
+        the demonstrations (:mod:`r2wrap.sb3.success_store`). The demo share of each batch stays
+        ``demo_fraction``; the online part and ζ are as without it (ζ counts each online episode
+        once, in the online ``add``). Failed, truncated and abandoned episodes never enter.
+        ``demo_size()`` counts every row of the store, ``success_size()`` the online-sourced ones;
+        ``save_replay_buffer`` keeps them, ``reset()`` empties them with the online rows.
     """
 
     demo_store_class: ClassVar[type[ReplayBuffer]]
@@ -144,6 +181,12 @@ class DemoMixMixin:
                     cls.demo_store_class = base
                     break
 
+    #: Class defaults, so buffers pickled before the success store existed still load and run.
+    success_store: int = 0
+    success_shelf: SuccessShelf | None = None
+    _demo_rows: int | None = None  # rows of the store that hold demonstrations (None: re-read before the next write)
+    _shelf_dirty: bool = False  # the shelf's rows were dropped for a demo write and are due again
+
     def __init__(
         self,
         buffer_size: int,
@@ -157,6 +200,7 @@ class DemoMixMixin:
         demos: Any = None,
         demo_options: dict[str, Any] | None = None,
         demo_buffer_size: int | None = None,
+        success_store: int = 0,
         **kwargs: Any,
     ) -> None:
         self.demo_fraction = validate_demo_fraction(demo_fraction)
@@ -170,6 +214,7 @@ class DemoMixMixin:
             raise InvalidParameterError(
                 f"`demo_options` should be a dict of add_demonstrations options. Received {demo_options!r}"
             )
+        cap = validate_success_store(success_store)
         # what the user wrote, for an error of the parent buffer's that shows the kwargs to write
         self._given_options = {"demo_fraction": demo_fraction, **({} if demos is None else {"demos": demos})}
         super().__init__(  # type: ignore[call-arg]
@@ -185,12 +230,24 @@ class DemoMixMixin:
         self.demo_buffer_size = demo_buffer_size
         self.demo_buffer: ReplayBuffer | None = None
         self._store_kwargs = {k: v for k, v in kwargs.items() if k not in _SCHEDULE_KEYS}
+        self.demo_options = dict(demo_options or {})
+        self._last_written: Transitions | None = None
+        self.success_store = cap
+        self.success_shelf = SuccessShelf(cap) if cap else None
+        self.record_successes(cap)
         if demos is not None:
-            from r2wrap.sb3.demos import add_demonstrations, as_transitions
+            from r2wrap.sb3.demos import _declared_success_reward, add_demonstrations
 
-            t = as_transitions(demos)
-            add_demonstrations(self, t, **(demo_options or {}))  # type: ignore[arg-type]
-            self.after_demonstrations(t)
+            # The dataset itself goes in, so its own R (metadata success_reward) is read as
+            # add_demonstrations reads it; the store converts it once (demo_store).
+            source = open_demos(demos)
+            add_demonstrations(self, source, **self.demo_options)  # type: ignore[arg-type]
+            written, self._last_written = self._last_written, None
+            assert written is not None  # demo_store ran
+            self.after_demonstrations(written)
+            declared = _declared_success_reward(source)
+            if declared is not None:  # online successes are labelled for the same R
+                self.demo_options.setdefault("success_reward", declared)
 
     # -- the store ---------------------------------------------------------------------------------
     def demo_store(self, demos: Any) -> tuple[ReplayBuffer, Transitions]:
@@ -198,6 +255,7 @@ class DemoMixMixin:
         from r2wrap.sb3.demos import as_transitions
 
         t = as_transitions(demos)
+        self._last_written = t
         rows = -(-len(t) // self.n_envs)
         store = self.demo_buffer
         if store is None:
@@ -216,11 +274,46 @@ class DemoMixMixin:
             )
             self.demo_buffer = store
             return store, t
+        if self._demo_rows is not None:
+            # Online successes were written after the demos: new demos go right after the old ones
+            # and the successes come back after them before the next sample.
+            store.pos, store.full = self._demo_rows, False
+            self._demo_rows = None
+            self._shelf_dirty = self.success_size() > 0
         free = 0 if store.full else store.buffer_size - store.pos
         if rows > free:
             store = _grown(store, rows - free)
             self.demo_buffer = store
         return store, t
+
+    def _shelf_start(self, store: ReplayBuffer) -> int:
+        if self._demo_rows is None:
+            self._demo_rows = used_rows(store)
+        return self._demo_rows
+
+    def _write_shelf(self) -> None:
+        store, shelf = self.demo_buffer, self.success_shelf
+        if shelf is None:
+            return
+        if store is None:  # no demonstrations: the store starts with the first success
+            first = shelf.transitions()
+            if first is None:
+                return
+            store, _ = self.demo_store(first)  # made to the first success's size; write_shelf grows it
+            self._last_written = None
+            self._demo_rows = 0
+        self.demo_buffer = write_shelf(store, self._shelf_start(store), shelf, self.demo_options)
+        self._shelf_dirty = False
+
+    def _online_success(self, episode: Transitions) -> None:
+        """A successful online episode: onto the shelf, and the store's shelf rows written anew."""
+        shelf = self.success_shelf
+        if shelf is not None and shelf.admit(episode):
+            self._write_shelf()
+
+    def success_size(self) -> int:
+        """How many of the store's transitions are online successes (0 with ``success_store=0``)."""
+        return 0 if self.success_shelf is None else self.success_shelf.size
 
     def after_demonstrations(self, demos: Transitions) -> None:
         """Pass the learners' after-write hook (stored returns) to the store the demos went into."""
@@ -229,11 +322,15 @@ class DemoMixMixin:
             after(demos)
 
     def demo_size(self) -> int:
-        """How many demonstration transitions the store holds (0 before any are written)."""
+        """How many transitions the store holds (0 before any are written), online successes included."""
         store = self.demo_buffer
-        return 0 if store is None else store.size() * self.n_envs
+        if store is not None and self._shelf_dirty:
+            self._write_shelf()
+        return 0 if store is None else self.demo_buffer.size() * self.n_envs  # type: ignore[union-attr]
 
     def _ready_store(self, n_demo: int) -> ReplayBuffer:
+        if self._shelf_dirty:
+            self._write_shelf()
         store = self.demo_buffer
         if store is None or store.size() == 0:
             raise NoDemonstrationsError(
@@ -246,6 +343,13 @@ class DemoMixMixin:
             store.schedule = self.schedule  # the one schedule (a resume may have put a new object here)
             store.sync_bonus()
         return store
+
+    def reset(self) -> None:
+        """Empty the online rows and every record of them, the online successes in the store too; keep the demos."""
+        super().reset()
+        if self.success_shelf is not None and self.success_shelf.episodes:
+            self.success_shelf.clear()
+            self._write_shelf()
 
     # -- sampling ----------------------------------------------------------------------------------
     def sample(self, batch_size: int, env: Any = None) -> Any:
