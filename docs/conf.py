@@ -30,7 +30,6 @@ extensions = [
     "myst_parser",
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
-    "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "sphinx_copybutton",
     "r2wrap_api",
@@ -42,7 +41,9 @@ exclude_patterns = ["_build", "_scripts", "INTERFACES.md", "TORCHRL.md", "Thumbs
 templates_path = ["_templates"]
 
 # --- MyST -----------------------------------------------------------------------------------
-myst_enable_extensions = ["colon_fence", "deflist", "dollarmath", "amsmath", "attrs_inline", "attrs_block"]
+# No math extension: the few formulas are written in Unicode (and <sup>), so that pages render
+# offline, without MathJax from a CDN.
+myst_enable_extensions = ["colon_fence", "deflist", "attrs_inline", "attrs_block"]
 myst_heading_anchors = 3
 suppress_warnings = ["myst.header"]
 

@@ -2,8 +2,10 @@
 
 Each page of ``docs/`` is one test: its ```python blocks run in order in one namespace (a page
 reads top to bottom), and a ```text block right after a Python block is the output that block
-must print. Its ```bash blocks run in a scratch folder that sees the repository's ``benchmarks/``,
-``datasets/`` and ``examples/``; an HTML comment on the line before a block adjusts it:
+must print. Its ```bash blocks run line by line in a scratch folder that sees the repository's
+``benchmarks/``, ``datasets/`` and ``examples/``; ``r2wrap ...`` and ``python script.py ...`` run
+in the test's process (their imports are loaded once for all pages), anything else as a
+subprocess. An HTML comment on the line before a block adjusts it:
 
 - ``<!-- docs-test: skip (why) -->``: not run (an install, a cluster, a run of many minutes);
 - ``<!-- docs-test: --steps 30 --eval-episodes 1 -->``: each ``--flag value`` replaces that flag's
@@ -19,6 +21,8 @@ import contextlib
 import io
 import os
 import re
+import runpy
+import shlex
 import subprocess
 import sys
 import warnings
@@ -98,9 +102,13 @@ def run_python(path: Path, page: list[Block]) -> None:
 
 
 def _with_options(code: str, annotation: str) -> str:
-    """Replace the value of each ``--flag value`` of the annotation where the block sets that flag."""
+    """Replace the value of each ``--flag value`` of the annotation where the block sets that flag.
+
+    A flag the block never sets is refused: the budget it was meant to shrink would run in full.
+    """
     for flag, value in re.findall(r"(--[\w-]+)\s+(\S+)", annotation):
-        code = re.sub(rf"{re.escape(flag)}[ =]\S+", f"{flag} {value}", code)
+        code, found = re.subn(rf"{re.escape(flag)}[ =]\S+", f"{flag} {value}", code)
+        assert found, f"the annotation sets {flag}, which no command of the block has:\n{code}"
     return code
 
 
@@ -111,14 +119,45 @@ def _with_keys(code: str, annotation: str) -> str:
     return code
 
 
+def commands(code: str) -> list[list[str]]:
+    """The commands of a shell block: ``\\`` continuations joined, comments dropped, one argv a line."""
+    joined = re.sub(r"\\\n\s*", " ", code)
+    return [argv for line in joined.splitlines() if (argv := shlex.split(line, comments=True))]
+
+
+def run_command(argv: list[str], where: str) -> None:
+    """Run one command; ``r2wrap`` and ``python script.py`` in this process, which has their imports already."""
+    printed = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(printed):
+            if argv[0] == "r2wrap":
+                from r2wrap.cli.main import main
+
+                status = main(argv[1:])
+            elif argv[0] == "python" and argv[1].endswith(".py"):
+                with _argv(argv[1:]):
+                    runpy.run_path(argv[1], run_name="__main__")
+                status = 0
+            else:
+                done = subprocess.run(argv, capture_output=True, text=True, timeout=300, check=False)
+                printed.write(done.stdout + done.stderr)
+                status = done.returncode
+    except SystemExit as exc:  # argparse, and scripts that end with sys.exit
+        status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    assert status == 0, f"{where}: `{shlex.join(argv)}` exited with {status}:\n{printed.getvalue()[-4000:]}"
+
+
+@contextlib.contextmanager
+def _argv(argv: list[str]) -> Iterator[None]:
+    saved = sys.argv
+    sys.argv = argv
+    try:
+        yield
+    finally:
+        sys.argv = saved
+
+
 def run_shell(path: Path, page: list[Block], workdir: Path) -> None:
-    env = {
-        **os.environ,
-        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
-        "MINARI_DATASETS_PATH": str(workdir / "minari-datasets"),
-        "OMP_NUM_THREADS": "1",
-        "MPLBACKEND": "Agg",
-    }
     for block in page:
         if block.annotation.startswith("file "):
             name = block.annotation.split()[1]
@@ -126,14 +165,8 @@ def run_shell(path: Path, page: list[Block], workdir: Path) -> None:
             continue
         if block.lang not in SHELLS or block.annotation.startswith("skip"):
             continue
-        code = _with_options(block.code, block.annotation)
-        where = f"{path.relative_to(ROOT)}:{block.line}"
-        done = subprocess.run(
-            ["bash", "-e", "-o", "pipefail", "-c", code],
-            cwd=workdir, env=env, capture_output=True, text=True, timeout=300, check=False,
-        )  # fmt: skip
-        tail = f"{done.stdout[-2000:]}{done.stderr[-3000:]}"
-        assert done.returncode == 0, f"{where} failed ({done.returncode}):\n{code}\n{tail}"
+        for argv in commands(_with_options(block.code, block.annotation)):
+            run_command(argv, f"{path.relative_to(ROOT)}:{block.line}")
 
 
 @pytest.fixture
@@ -171,6 +204,10 @@ def test_blocks_reads_fences_annotations_and_outputs(tmp_path: Path) -> None:
                                                            ("python", "x = 2", None)]  # fmt: skip
     assert found[1].annotation == "skip (an install)" and found[0].line == 3
     assert _with_options("r2wrap train T --steps 4000 --seed 0", "--steps 30") == "r2wrap train T --steps 30 --seed 0"
+    assert commands("# a comment\nr2wrap train T \\\n    --steps 3  # why\nls 'a b'\n") == [
+        ["r2wrap", "train", "T", "--steps", "3"],
+        ["ls", "a b"],
+    ]
     grid = "tasks: [a, b]  # two\nsteps: 10000\nset: {steps: 5}\n"
     assert _with_keys(grid, "file g.yaml tasks=[a] steps=30") == "tasks: [a] # two\nsteps: 30 \nset: {steps: 5}\n"
 
@@ -179,6 +216,9 @@ def test_blocks_reads_fences_annotations_and_outputs(tmp_path: Path) -> None:
 def test_page_blocks_run(path: Path, workdir: Path, one_thread: None, monkeypatch: pytest.MonkeyPatch) -> None:
     page = blocks(path)
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(workdir / "minari-datasets"))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    monkeypatch.setenv("PATH", f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     monkeypatch.chdir(workdir)
     run_python(path, page)
     run_shell(path, page, workdir)

@@ -82,7 +82,7 @@ def bound() -> Figure:
     fig, ax = _figure(7.5, 3.4)
     for gamma, style in [(0.95, "-"), (0.99, "--")]:
         ax.plot(horizons, [max_bonus(R, int(h), gamma) for h in horizons], style, color=BONUS, marker="o", ms=3,
-                label=f"eq. (1): b·Σγ^i ≤ R·γ^L, γ = {gamma}")  # fmt: skip
+                label=rf"eq. (1): $b\,\sum_{{i<L}}\gamma^i \leq R\,\gamma^L$, γ = {gamma}")  # fmt: skip
         ax.axhline(no_delay_bonus(R, gamma), ls=style, color=FINAL, lw=1.2, label=f"no delay: R·(1 − γ), γ = {gamma}")
     ax.plot([L], [B], "o", color="black")
     ax.annotate(f"{B:.1f} at L = {L}, γ = {GAMMA}", xy=(L, B), xytext=(L + 1.5, B + 12),
