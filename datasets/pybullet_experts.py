@@ -1,7 +1,7 @@
 """Success rate and episode lengths of the PyBullet scripted experts over seeded episodes.
 
-    .venv/bin/python benchmarks/pybullet_experts.py                  # 100 episodes of each task, seeds 0..99
-    .venv/bin/python benchmarks/pybullet_experts.py --episodes 20 pybullet/flip-switch-v0
+    .venv/bin/python datasets/pybullet_experts.py                  # 100 episodes of each task, seeds 0..99
+    .venv/bin/python datasets/pybullet_experts.py --episodes 20 pybullet/flip-switch-v0
 
 Each episode is ``make_env(task)`` (R² form, the task's time limit) reset with seed ``i`` and run
 with ``r2wrap.experts.for_task(task)`` (no noise) until it ends. Prints one line per task: successes,

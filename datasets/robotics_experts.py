@@ -1,14 +1,14 @@
 """Success rate of the scripted Fetch experts over seeded episodes, in R² form.
 
-    .venv/bin/python benchmarks/robotics_experts.py                 # 100 episodes a task, seeds 0..99
-    .venv/bin/python benchmarks/robotics_experts.py --episodes 20 --tasks robotics/FetchPush-v4
-    .venv/bin/python benchmarks/robotics_experts.py --write         # and rewrite the committed JSON
+    .venv/bin/python datasets/robotics_experts.py                 # 100 episodes a task, seeds 0..99
+    .venv/bin/python datasets/robotics_experts.py --episodes 20 --tasks robotics/FetchPush-v4
+    .venv/bin/python datasets/robotics_experts.py --write         # and rewrite the committed JSON
 
 Each episode is ``make_env(task)`` reset with ``seed=i`` and run with ``r2wrap.experts.for_task(task)``
 (no action noise) until it ends: a success ends it (terminated, reward R), the 50-step limit
 truncates it. Prints a Markdown table (success rate with a 95 % Wilson interval, mean length of the
 successful episodes, env steps per second); ``--write`` also writes it as JSON to the committed
-``benchmarks/results/robotics_experts.json``.
+``datasets/robotics_experts.json``.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from r2wrap.tasks import make_env
 from r2wrap.tasks.robotics import ROBOTICS
 from r2wrap.training.envs import import_suite_quietly
 
-OUT = Path(__file__).resolve().parent / "results" / "robotics_experts.json"
+OUT = Path(__file__).resolve().parent / "robotics_experts.json"
 
 
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:

@@ -1,7 +1,7 @@
 """TD3 with the demo mix (and R² labels) on a Meta-World task: does a non-SAC learner use the buffer?
 
-    .venv/bin/python benchmarks/td3_demo_mix.py                                  # button-press-v3, 6000 steps
-    .venv/bin/python benchmarks/td3_demo_mix.py --demo-fraction 0 --steps 6000   # the same, demos in the ring
+    .venv/bin/python examples/td3_demo_mix.py                                  # button-press-v3, 6000 steps
+    .venv/bin/python examples/td3_demo_mix.py --demo-fraction 0 --steps 6000   # the same, demos in the ring
 
 ``r2wrap train`` builds SAC-based learners only, so this script wires SB3's ``TD3`` by hand:
 ``replay_buffer_class=R2DemoMixReplayBuffer`` (``--no-r2``: ``DemoMixReplayBuffer``, raw rewards)

@@ -1,5 +1,6 @@
-"""The benchmark scripts do what their flags say: tracked result files are written only with ``--write``,
-a run with other settings is trained rather than read back, and a long measurement prints progress."""
+"""The benchmark, study and dataset scripts do what their flags say: tracked result files are written
+only with ``--write``, a run with other settings is trained rather than read back, and a long
+measurement prints progress."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from tests._scripts import load_benchmark
+from tests._scripts import load_benchmark, load_script
 
 
 def _fake_run(calls: list[tuple[str, int, int]]) -> Any:
@@ -29,7 +30,7 @@ def _fake_run(calls: list[tuple[str, int, int]]) -> Any:
 def test_fetch_her_trains_a_short_run_instead_of_reprinting_the_committed_ones(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    fetch = load_benchmark("fetch_her")
+    fetch = load_script("studies/fetch-her/fetch_her.py")
     committed = {p: p.stat().st_mtime_ns for p in fetch.RESULTS.rglob("*") if p.is_file()}
     calls: list[tuple[str, int, int]] = []
     monkeypatch.setattr(fetch, "run", _fake_run(calls))
@@ -54,7 +55,7 @@ def test_fetch_her_keeps_the_committed_runs_of_its_default_settings(
 ) -> None:
     import shutil
 
-    fetch = load_benchmark("fetch_her")
+    fetch = load_script("studies/fetch-her/fetch_her.py")
     monkeypatch.setattr(fetch, "RESULTS", shutil.copytree(fetch.RESULTS, tmp_path / "committed"))
     calls: list[tuple[str, int, int]] = []
     monkeypatch.setattr(fetch, "run", _fake_run(calls))
@@ -66,7 +67,7 @@ def test_fetch_her_keeps_the_committed_runs_of_its_default_settings(
 def test_robotics_experts_writes_the_committed_json_only_with_write(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    experts = load_benchmark("robotics_experts")
+    experts = load_script("datasets/robotics_experts.py")
     row = {"task": "robotics/FetchReach-v4", "episodes": 1, "successes": 1, "success_rate": 1.0}
     row |= {"wilson_95": [0.2, 1.0], "mean_length_of_successes": 3.0, "steps_per_s": 100.0}
     monkeypatch.setattr(experts, "measure", lambda task, episodes: dict(row, task=task))

@@ -20,7 +20,7 @@ from r2wrap.training.evaluation import evaluate_success
 
 @pytest.mark.slow
 def test_td3_with_the_demo_mix_learns_button_press() -> None:
-    """Measured 2026-12-15 (benchmarks/td3_demo_mix.py, seed 0): 0.00 / 0.08 / 1.00 at 2k / 4k / 6k steps,
+    """Measured 2026-12-15 (examples/td3_demo_mix.py, seed 0): 0.00 / 0.08 / 1.00 at 2k / 4k / 6k steps,
     about 90 s on the shared 2 cores; with demo_fraction=0 the same run ends at 0.60."""
     import torch
 

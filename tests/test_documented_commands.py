@@ -97,11 +97,11 @@ def test_check_of_a_fetch_task_prints_no_third_party_notice(capsys: pytest.Captu
 
 
 def test_benchmark_env_loops_pass_gamma() -> None:
-    from tests._scripts import load_benchmark
+    from tests._scripts import load_script
 
     with warnings.catch_warnings():
         warnings.simplefilter("error", UndiscountedBoundWarning)
-        assert len(load_benchmark("zeta_window").random_outcomes(1, 0)) == 1
+        assert len(load_script("studies/zeta-window/zeta_window.py").random_outcomes(1, 0)) == 1
         pytest.importorskip("pybullet")
-        wins, _, failed = load_benchmark("pybullet_experts").run("pybullet/reach-target-v0", 1, 0.0)
+        wins, _, failed = load_script("datasets/pybullet_experts.py").run("pybullet/reach-target-v0", 1, 0.0)
         assert wins + len(failed) == 1

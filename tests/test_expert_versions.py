@@ -10,7 +10,7 @@ pytest.importorskip("metaworld")
 from r2wrap.datasets import build_dataset, dataset_id, dataset_version, load
 from r2wrap.errors import InvalidParameterError
 from r2wrap.experts import EXPERT_VERSIONS, Expert, FingersReachPolicy, for_task
-from tests._scripts import load_benchmark
+from tests._scripts import load_script
 
 
 def test_the_fingers_aimed_expert_is_metaworlds_reach_policy_aimed_4_5_cm_higher() -> None:
@@ -28,7 +28,7 @@ def test_a_small_vertical_bias_breaks_metaworlds_reach_expert_and_not_the_finger
     # Meta-World's policy rests with the hand at the goal: the fingers' centre, 4.5 cm lower, is 5 mm
     # inside the 5 cm success sphere. A bias of 5 % of the action range leaves it outside on most
     # episodes; the fingers-aimed expert rests at the sphere's centre and keeps succeeding.
-    measure = load_benchmark("expert_margin").measure
+    measure = load_script("studies/expert-margin/expert_margin.py").measure
 
     def success(version: int, bias: float) -> float:
         return float(measure(version, bias, axis=2, episodes=20, seed=1_000_000)[0])
@@ -40,8 +40,8 @@ def test_a_small_vertical_bias_breaks_metaworlds_reach_expert_and_not_the_finger
 
 def test_the_margin_is_measured_on_any_metaworld_task() -> None:
     # coffee-push's scripted expert pushes the mug and does not rest at an edge: a vertical bias of
-    # -0.2 leaves it succeeding (results/table1/expert-margin-coffee-push-v3.md: 1.00 over 50 episodes).
-    measure = load_benchmark("expert_margin").measure
+    # -0.2 leaves it succeeding (studies/expert-margin/expert-margin-coffee-push-v3.md: 1.00 over 50 episodes).
+    measure = load_script("studies/expert-margin/expert_margin.py").measure
     success, length = measure(0, -0.2, axis=2, episodes=3, seed=1_000_000, task="metaworld/coffee-push-v3")
     assert success == 1.0 and length < 150
 

@@ -1,4 +1,4 @@
-"""benchmarks/few_demo_values.py: the critics' value of the actor's actions beside the labels' own value."""
+"""studies/few-demo-values/few_demo_values.py: the critics' value of the actor's actions beside the labels' own value."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import yaml
 
-from tests._scripts import load_benchmark
+from tests._scripts import load_script
 
 
 def test_doctests() -> None:
-    result = doctest.testmod(load_benchmark("few_demo_values"))
+    result = doctest.testmod(load_script("studies/few-demo-values/few_demo_values.py"))
     assert result.attempted > 0 and result.failed == 0
 
 
@@ -35,7 +35,7 @@ def _episode(n: int, success: bool, reward: float = 100.0) -> SimpleNamespace:
 
 
 def test_labels_value_matches_a_loop_over_the_episodes() -> None:
-    fdv = load_benchmark("few_demo_values")
+    fdv = load_script("studies/few-demo-values/few_demo_values.py")
     shape, R, b, L, g = [(7, True), (2, True), (5, False), (4, True)], 100.0, 3.0, 2, 0.9
     returns = []
     for n, success in shape:
@@ -74,7 +74,7 @@ def _run(root: Path, method: str, hyper: dict[str, object], complete: bool) -> P
 
 
 def test_a_row_per_run_with_the_labels_the_learner_trains_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    fdv = load_benchmark("few_demo_values")
+    fdv = load_script("studies/few-demo-values/few_demo_values.py")
     monkeypatch.setattr(fdv, "_demo_episodes", lambda dataset_id, episodes: [_episode(3, True)] * episodes)
     r2 = _run(tmp_path / "a", "r2", {}, complete=True)
     rlpd = _run(tmp_path / "b", "rlpd", {"r2_labels": False}, complete=False)
@@ -95,7 +95,7 @@ def test_a_row_per_run_with_the_labels_the_learner_trains_on(tmp_path: Path, mon
 
 
 def test_a_folder_without_a_log_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    fdv = load_benchmark("few_demo_values")
+    fdv = load_script("studies/few-demo-values/few_demo_values.py")
     monkeypatch.setattr(fdv, "_demo_episodes", lambda dataset_id, episodes: [_episode(3, True)])
     run = _run(tmp_path, "r2", {}, complete=True)
     for f in (run / "tensorboard").rglob("events*"):
@@ -110,7 +110,7 @@ def test_the_actor_distance_matches_a_loop_over_the_demo_rows(tmp_path: Path) ->
     from r2wrap.training import TrainConfig, train
     from r2wrap.training.envs import env_maker
 
-    fdv = load_benchmark("few_demo_values")
+    fdv = load_script("studies/few-demo-values/few_demo_values.py")
     run = tmp_path / "bconly-seed0"
     dataset = "r2wrap/metaworld-reach-v3/expert-v0"
     options = {"relative_features": True}

@@ -109,7 +109,7 @@ def test_compute_reward_is_the_r2_reward_for_her() -> None:
 
 @pytest.mark.parametrize("task", ["robotics/FetchReach-v4", "robotics/FetchPush-v4", "robotics/FetchPickAndPlace-v4"])
 def test_expert_succeeds_on_seeded_episodes(task: str) -> None:
-    # The measured rates over 100 seeds are in benchmarks/robotics_experts.py; here three seeds each.
+    # The measured rates over 100 seeds are in datasets/robotics_experts.json; here three seeds each.
     env = make_env(task, gamma=0.95)
     expert = for_task(task, seed=0)
     assert isinstance(expert, FetchExpert)
@@ -124,7 +124,7 @@ def test_expert_succeeds_on_seeded_episodes(task: str) -> None:
 
 
 def test_slide_expert_succeeds_sometimes() -> None:
-    # The weakest expert (about half of the episodes, benchmarks/robotics_experts.py): 3 of 10 at least.
+    # The weakest expert (about half of the episodes, datasets/robotics_experts.json): 3 of 10 at least.
     env = make_env("robotics/FetchSlide-v4", gamma=0.95)
     expert = for_task("robotics/FetchSlide-v4")
     wins = 0

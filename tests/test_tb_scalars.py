@@ -1,4 +1,4 @@
-"""benchmarks/tb_scalars.py: TensorBoard scalars of a run folder, averaged per window of steps."""
+"""studies/ibrl-choices/tb_scalars.py: TensorBoard scalars of a run folder, averaged per window of steps."""
 
 from __future__ import annotations
 
@@ -7,18 +7,18 @@ from pathlib import Path
 
 import pytest
 
-from tests._scripts import load_benchmark
+from tests._scripts import load_script
 
 
 def test_doctests() -> None:
-    result = doctest.testmod(load_benchmark("tb_scalars"))
+    result = doctest.testmod(load_script("studies/ibrl-choices/tb_scalars.py"))
     assert result.attempted > 0 and result.failed == 0
 
 
 def test_reads_a_run_folders_log_and_writes_the_table(tmp_path: Path) -> None:
     from torch.utils.tensorboard import SummaryWriter
 
-    tb = load_benchmark("tb_scalars")
+    tb = load_script("studies/ibrl-choices/tb_scalars.py")
     run = tmp_path / "coffee-push-v3" / "ibrl-seed0"
     writer = SummaryWriter(str(run / "tensorboard" / "sb3_1"))
     for step, value in ((100, 0.2), (900, 0.4), (1500, 1.0)):
@@ -32,7 +32,7 @@ def test_reads_a_run_folders_log_and_writes_the_table(tmp_path: Path) -> None:
 
 
 def test_a_folder_without_a_log_says_so(tmp_path: Path) -> None:
-    tb = load_benchmark("tb_scalars")
+    tb = load_script("studies/ibrl-choices/tb_scalars.py")
     with pytest.raises(SystemExit, match="no TensorBoard event file"):
         tb.main([str(tmp_path), "--tags", "train/ent_coef"])
 

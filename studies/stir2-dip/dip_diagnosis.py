@@ -5,9 +5,9 @@ Trains the Table 1 grid's run ``stir2 --set critic_layer_norm=true --seed 1`` on
 steps, a checkpoint every 2500) for 12,500 steps, and keeps a snapshot of the policy (actor, twin
 critics, entropy coefficient) every 1250 steps. The snapshot is taken inside the eval callback's
 ``on_step`` at exactly the step the grid evaluates (before that step's transition is stored and trained
-on), so the snapshot at 2500·k is the model behind the grid's ``curve.csv`` row of step 2500·k; taking
+on), so the snapshot at 2500·k is the model behind the grid's evaluation at step 2500·k; taking
 it reads weights and writes a file, no generator is drawn from, so the run is the grid's run (the
-script compares its ``curve.csv`` with the committed one and says so).
+script compares its ``curve.csv`` with the committed results and says so).
 
 Then, for every snapshot, on the same 50 evaluation episodes (the eval env seeded as the grid's,
 ``seed + 1_000_000``, rebuilt for each pass, so the same goals every time) and on the 100 demo
@@ -21,11 +21,12 @@ On the policy's own eval states, and on the failed episodes' states after their 
 also compares the policy's action with Meta-World's scripted expert (direction, size, critic's Q), sets
 Q(s, π(s)) against the realised return, and hands each episode to the expert or to the BC policy once it
 lingers near the goal (what those states would have given). TensorBoard scalars join each row.
-Writes ``benchmarks/results/dip/reach-stir2-ln-seed1.csv``, ``.png`` and ``curve-check.txt``; the
-findings are in ``benchmarks/results/dip/README.md``. The run folder is ``runs/dip/`` (not tracked).
+Writes ``reach-stir2-ln-seed1.csv``, ``.png`` and ``curve-check.txt`` beside this script; the findings
+are in its ``README.md``. The run folder is ``runs/dip/`` (not tracked). The grid's curve it checks
+against is the run ``reach-v3/stir2-ln-seed1`` of ``benchmarks/results/table1/results.csv``.
 
-    nice -n 10 .venv/bin/python benchmarks/dip_diagnosis.py            # train (if needed) + analyse
-    nice -n 10 .venv/bin/python benchmarks/dip_diagnosis.py --analyse  # analyse existing snapshots
+    nice -n 10 .venv/bin/python studies/stir2-dip/dip_diagnosis.py            # train (if needed) + analyse
+    nice -n 10 .venv/bin/python studies/stir2-dip/dip_diagnosis.py --analyse  # analyse existing snapshots
 """
 
 from __future__ import annotations
@@ -41,9 +42,11 @@ from typing import Any
 import numpy as np
 import torch as th
 
-ROOT = Path(__file__).resolve().parents[1]
-GRID_CURVE = ROOT / "benchmarks" / "results" / "table1" / "reach-v3" / "stir2-ln-seed1" / "curve.csv"
-OUT = ROOT / "benchmarks" / "results" / "dip"
+ROOT = Path(__file__).resolve().parents[2]
+#: The Table 1 grid's tidy results and the run of it this study retrains.
+GRID_RESULTS = ROOT / "benchmarks" / "results" / "table1" / "results.csv"
+GRID_RUN = "reach-v3/stir2-ln-seed1"
+OUT = Path(__file__).resolve().parent
 RUN_DIR = ROOT / "runs" / "dip" / "reach-stir2-ln-seed1"
 TASK, METHOD, SEED, DEMOS = "metaworld/reach-v3", "stir2", 1, "r2wrap/metaworld-reach-v3/expert-v0"
 HYPER = {"critic_layer_norm": True}
@@ -56,7 +59,7 @@ STOCH_TORCH_SEED = 12345
 def grid_config() -> Any:
     from r2wrap.training import TrainConfig
 
-    # the grid's options (benchmarks/table1.py, config.yaml of the committed run), steps 12.5k
+    # the grid's options (benchmarks/table1.yaml's stir2-ln row, the run's settings in results.csv), steps 12.5k
     return TrainConfig(
         TASK,
         method=METHOD,
@@ -120,20 +123,33 @@ def train_with_snapshots() -> None:
 
 
 def compare_curves() -> list[str]:
-    """Rows of our curve.csv against the grid's at the same steps (every column but eval_seconds)."""
+    """Rows of our curve.csv against the grid's run at the same steps (every column but the timings).
 
-    def read(p: Path) -> dict[int, dict[str, str]]:
-        with open(p) as f:
-            return {int(r["step"]): r for r in csv.DictReader(f)}
+    The grid's curve is its run's rows of the tidy ``results.csv``; a value counts as the same when it
+    reads as the same number (the tidy table and ``curve.csv`` may write a float differently).
+    """
+    from r2wrap.bench.results import TIMING_COLUMNS
+    from r2wrap.bench.tidy import read_results_csv
 
-    ours, grid = read(RUN_DIR / "curve.csv"), read(GRID_CURVE)
+    def same(a: str, b: str) -> bool:
+        try:
+            return a == b or math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
+        except ValueError:
+            return False
+
+    with open(RUN_DIR / "curve.csv") as f:
+        ours = {int(r["step"]): r for r in csv.DictReader(f)}
+    record = next((r for r in read_results_csv(GRID_RESULTS) if r.name == GRID_RUN), None)
+    if record is None:
+        return [f"{GRID_RUN} is not in {GRID_RESULTS.relative_to(ROOT)}: nothing to compare with"]
+    grid = {int(float(point["step"])): point for point in record.curve}
     lines = []
     for step, row in sorted(ours.items()):
         g = grid.get(step)
         if g is None:
             lines.append(f"step {step}: not in the grid's curve")
             continue
-        diff = [k for k in row if k != "eval_seconds" and k in g and row[k] != g[k]]
+        diff = [k for k in row if k not in TIMING_COLUMNS and g.get(k) and not same(row[k], g[k])]
         lines.append(
             f"step {step}: success {row['success_rate']} (grid {g['success_rate']}) "
             + ("identical" if not diff else f"DIFFERS in {diff}")

@@ -1,15 +1,16 @@
-"""The R² bonus over the first episodes of drawer-close, ζ over a partly filled window (issue 8.3).
+"""The R² bonus over the first episodes of drawer-close, ζ over a partly filled window.
 
-    .venv/bin/python benchmarks/zeta_window.py                     # 100 random-policy episodes, seeds 0-7
-    .venv/bin/python benchmarks/zeta_window.py --episodes 200 --seeds 0,1
+    .venv/bin/python studies/zeta-window/zeta_window.py                     # 100 random-policy episodes, seeds 0-7
+    .venv/bin/python studies/zeta-window/zeta_window.py --episodes 200 --seeds 0,1
 
 A uniformly random policy plays ``metaworld/drawer-close-v3`` in R² form (150-step limit, the
 episode ends on success); random exploration closes the drawer now and then from early on. The
 outcomes go into two schedules with the authors' settings (b = max_bonus(100, 5, 0.95) = 17.1,
-window 100, adaptive, decay): **before**, ζ divided by the number of episodes seen so far (r2wrap up
-to issue 8: one early success gave ζ = 1 and a bonus of 0, which ``R2ReplayBuffer`` then wrote over
-every stored bonus, the demonstrations' included); **after**, :class:`r2wrap.BonusSchedule` as it
-is now (ζ divided by the window: episodes not played yet count as failures). One row a seed: the
+window 100, adaptive, decay): **before**, ζ divided by the number of episodes seen so far (one early
+success gives ζ = 1 and a bonus of 0, which ``R2ReplayBuffer`` would write over every stored bonus,
+the demonstrations' included); **after**, :class:`r2wrap.BonusSchedule` as it
+is now (ζ is "the fraction of successful episodes over the last 100 episodes", the paper's section
+2.1, so episodes not played yet count as failures). One row a seed: the
 bonus right after the first success, the mean over the episodes and the lowest. About 5 s of CPU a
 seed (100 episodes).
 """
@@ -29,7 +30,7 @@ GAMMA = 0.95
 
 
 class SeenSoFar:
-    """The schedule's bonus as it was before issue 8: ζ over the episodes recorded so far (no decay)."""
+    """The schedule's bonus with ζ over the episodes recorded so far (the old rule; no decay)."""
 
     def __init__(self, bonus: float, window: int) -> None:
         self.bonus, self.recent = bonus, deque(maxlen=window)
