@@ -1,6 +1,6 @@
 """Render each PyBullet task's scene into docs/images/pybullet-<task>.png (the start and the solved end).
 
-    .venv/bin/python benchmarks/pybullet_images.py            # seed 1, 400x300 per frame
+    .venv/bin/python docs/_scripts/pybullet_images.py           # seed 1, 400x300 per frame
 
 Each image is two frames side by side, rendered by the env (``render_mode="rgb_array"``, PyBullet's
 software renderer): the scene after ``reset(seed=1)``, and the last step of the scripted expert's
@@ -18,7 +18,7 @@ import numpy as np
 from r2wrap.experts import for_task
 from r2wrap.tasks import PYBULLET, make_env
 
-OUT = Path(__file__).resolve().parent.parent / "docs" / "images"
+OUT = Path(__file__).resolve().parents[1] / "images"
 
 
 def frames(task: str, seed: int, width: int, height: int) -> tuple[np.ndarray, np.ndarray, int]:
