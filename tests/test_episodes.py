@@ -65,3 +65,12 @@ def test_bad_inputs_store_nothing() -> None:
         EpisodeRelabeler(n_envs=0)
     with pytest.raises(InvalidParameterError, match="either `schedule` or `bonus`"):
         EpisodeRelabeler(schedule=rl.schedule, bonus=2.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"horizon": np.int64(5)}, {"bonus": np.float32(1.0)}, {"success_reward": np.float32(100.0)}],
+    ids=["horizon np.int64", "bonus np.float32", "success_reward np.float32"],
+)
+def test_numpy_scalars_are_accepted(kwargs: dict) -> None:
+    EpisodeRelabeler(1, **kwargs)

@@ -179,3 +179,27 @@ def test_non_finite_reward_is_refused_and_nothing_stored() -> None:
     with pytest.raises(InvalidParameterError, match=r"`reward` should be finite. Received \[nan\]"):
         buf.add(z, z, a, np.array([np.nan]), np.array([False]), [{}])
     assert buf.pos == 0 and buf.rows_written == 0
+
+
+def test_a_bonus_written_in_the_step_that_moves_the_schedule_is_rewritten_to_its_new_value() -> None:
+    # window 2. Step 3 leaves zeta = .5 (S, F). Step 4: env 0 fails (zeta 0, value 10), env 1's episode
+    # succeeds and is marked with 10, then recorded (zeta .5, value 5): the mark must read 5, not 10.
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from r2wrap import RewardRelabelWrapper
+    from r2wrap.testing import TaggedEnv, assert_relabelled
+
+    fns = [
+        lambda: RewardRelabelWrapper(TaggedEnv(success_at=None, max_episode_steps=1, env_id=0)),
+        lambda: RewardRelabelWrapper(TaggedEnv(success_at=2, max_episode_steps=5, env_id=1)),
+    ]
+    venv = DummyVecEnv(fns)
+    kwargs = {"horizon": 1, "bonus": 10.0, "schedule_kwargs": {"window": 2, "decay": False}}
+    model = SAC(
+        "MlpPolicy", venv, learning_starts=10**6, policy_kwargs={"net_arch": [4]}, seed=0, buffer_size=200,
+        replay_buffer_class=R2ReplayBuffer, replay_buffer_kwargs=kwargs,
+    )  # fmt: skip
+    model.learn(8)
+    buf = model.replay_buffer
+    assert buf.schedule.value == 5.0
+    assert_relabelled(buf, env=venv, horizon=1, bonus=5.0)

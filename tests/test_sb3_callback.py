@@ -214,3 +214,20 @@ def test_env_without_success_signal_is_explained() -> None:
     model = SAC("MlpPolicy", env, **small())
     with pytest.raises(r2wrap.MissingSuccessSignalError, match="RewardRelabelWrapper"):
         model.learn(5, callback=R2Callback(bonus=1.0))
+
+
+def test_an_episode_across_two_learn_calls_gets_its_bonus_on_every_step() -> None:
+    from r2wrap.testing import assert_relabelled, make_tagged_vec_env
+
+    venv = make_tagged_vec_env(1, success_at=7, max_episode_steps=10)
+    model = SAC("MlpPolicy", venv, learning_starts=10**6, policy_kwargs={"net_arch": [4]}, seed=0, buffer_size=100)
+    callback = R2Callback(horizon=5, bonus=10.0, adaptive=False, decay=False)
+    model.learn(5, callback=callback)
+    model.learn(5, callback=callback, reset_num_timesteps=False)
+    # steps 2-6 of episode 0 get b, the ones stored in the first learn() call too
+    assert_relabelled(model.replay_buffer, env=venv, horizon=5, bonus=10.0)
+
+
+def test_a_negative_bonus_is_refused_at_construction() -> None:
+    with pytest.raises(InvalidParameterError, match="Received -1.0"):
+        R2Callback(bonus=-1.0)

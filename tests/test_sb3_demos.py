@@ -156,3 +156,51 @@ def test_bad_input_writes_nothing() -> None:
         add_demonstrations(DictReplayBuffer(10, gym.spaces.Dict({"o": OBS}), ACT), demos)
     assert buf.pos == 0 and not buf.full
     np.testing.assert_array_equal(buf.observations, before)
+
+
+def _three_step_demo() -> Transitions:
+    """One successful 3-step demonstration (R = 100 on its last step)."""
+    ends = np.array([2, 1, 0])
+    z = np.zeros((3, 2))
+    return Transitions(z, np.zeros((3, 1)), np.array([0, 0, 100.0]), z, ends == 0, ends < 0, ends, ends >= 0, ends >= 0)
+
+
+def _small_plain_buffer() -> ReplayBuffer:
+    return ReplayBuffer(8, gym.spaces.Box(-1, 1, (2,)), gym.spaces.Box(-1, 1, (1,)))
+
+
+def test_a_bonus_above_the_bound_is_refused_and_nothing_is_written() -> None:
+    from r2wrap import BonusAboveBoundError
+
+    buf = _small_plain_buffer()
+    with pytest.raises(BonusAboveBoundError, match="80.0"):
+        add_demonstrations(buf, _three_step_demo(), horizon=2, bonus=80.0)
+    assert buf.pos == 0
+
+
+def test_a_zero_success_reward_is_refused_and_nothing_is_written() -> None:
+    buf = _small_plain_buffer()
+    with pytest.raises(InvalidParameterError, match="Received 0.0"):
+        add_demonstrations(buf, _three_step_demo(), horizon=2, success_reward=0.0)
+    assert buf.pos == 0
+
+
+def test_a_nan_reward_is_refused_with_the_argument_named() -> None:
+    t = _three_step_demo()
+    bad = Transitions(t.observations, t.actions, np.array([0, np.nan, 100.0]), *list(vars(t).values())[3:])
+    with pytest.raises(InvalidParameterError, match=r"`rewards`.*nan"):
+        add_demonstrations(_small_plain_buffer(), bad, horizon=2, bonus=1.0)
+
+
+def test_demonstrations_labelled_by_to_transitions_get_the_bonus_once() -> None:
+    from r2wrap.datasets import to_transitions
+
+    t = _three_step_demo()
+    episode = type("Episode", (), {})()
+    episode.observations = np.zeros((4, 2))
+    episode.actions, episode.rewards = t.actions, t.rewards
+    episode.terminations, episode.truncations = t.terminations, t.truncations
+    episode.infos = {"success": [False, False, True]}
+    buf = _small_plain_buffer()
+    add_demonstrations(buf, to_transitions([episode], horizon=5), horizon=5)
+    assert buf.rewards[:3, 0].tolist() == [20.0, 20.0, 100.0]

@@ -122,3 +122,8 @@ def test_zeta_reference_loop_over_a_partly_filled_window() -> None:
         last = outcomes[max(0, k + 1 - 5) : k + 1]
         assert s.success_rate == pytest.approx(sum(last) / 5)
         assert s.value == pytest.approx(10.0 * (1 - sum(last) / 5))
+
+
+def test_a_gamma_above_one_is_refused_with_the_value_received() -> None:
+    with pytest.raises(InvalidParameterError, match="Received 1.5"):
+        BonusSchedule(5.0, gamma=1.5)

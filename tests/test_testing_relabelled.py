@@ -259,8 +259,8 @@ def test_testing_tools_work_without_sb3() -> None:
 @pytest.mark.parametrize("autoreset_mode", ["SameStep", "NextStep"])
 def test_episode_relabeler_on_a_gymnasium_vector_env(autoreset_mode: str) -> None:
     """A learner of one's own on ``SyncVectorEnv``: push each real transition, check every episode."""
-    # r2=False: RewardRelabelWrapper's info["r2"] breaks SyncVectorEnv (tests/test_fuzz_known_bugs.py);
-    # the bare tagged env in R² form instead: reward 1 on success, which ends the episode.
+    # r2=False: the loop's own EpisodeRelabeler does the relabelling, so the bare tagged env in R² form:
+    # reward 1 on success, which ends the episode.
     venv = make_tagged_vec_env(
         3,
         patterns=[[2, None], 3, None],

@@ -151,3 +151,17 @@ def test_non_finite_env_reward_is_an_error_with_keep_env_reward() -> None:
     env.reset(seed=0)
     with pytest.raises(InvalidParameterError, match="non-finite reward nan at step 0"):
         env.step(env.action_space.sample())
+
+
+def test_the_r2_report_survives_gymnasium_sync_vector_env() -> None:
+    from r2wrap.testing import make_tagged_vec_env
+
+    # Step 3 ends sub-env 0's 3-step episode and sub-env 1's 2-step one (after a 1-step episode).
+    venv = make_tagged_vec_env(
+        2, patterns=[3, [1, 2]], max_episode_steps=5, backend="gymnasium", autoreset_mode="SameStep", gamma=0.95
+    )
+    venv.reset(seed=0)
+    for _ in range(3):
+        *_, info = venv.step(venv.action_space.sample())
+    report = info["final_info"]["r2"]
+    assert report["length"].tolist() == [3, 2] and report["success"].all()
