@@ -187,7 +187,7 @@ def test_return_buffer_online_episode_never_spans_foreign_rows() -> None:
 
 @pytest.mark.parametrize("n_envs", [1, 2])
 def test_sail_demos_the_readme_way_equal_model_add_demonstrations(n_envs: int) -> None:
-    """Issue 8.6: r2wrap.sb3.add_demonstrations(model.replay_buffer, ...) fills G_t as the model's method does."""
+    """r2wrap.sb3.add_demonstrations(model.replay_buffer, ...) fills G_t as the model's method does."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from r2wrap.baselines.sail import SACSAIL

@@ -237,7 +237,7 @@ def test_save_and_load_replay_buffer_keep_the_demos(tmp_path) -> None:
     other = SAC(
         "MlpPolicy",
         env,
-        gamma=0.95,  # the buffer's gamma must be the model's (issue 8.2)
+        gamma=0.95,  # the buffer's gamma must be the model's
         learning_starts=20,
         policy_kwargs={"net_arch": [8]},
         replay_buffer_class=R2DemoMixReplayBuffer,

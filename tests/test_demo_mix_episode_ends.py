@@ -1,4 +1,4 @@
-"""Issue 8.1 in the plain demo-mixing buffers: an episode abandoned by a reset is a cut there too."""
+"""The plain demo-mixing buffers: an episode abandoned by a reset is a cut there too."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 8.1 and 8.4: one notion of how an episode ended (EpisodeEnd), read by every layer.
+"""One notion of how an episode ended (EpisodeEnd), read by every layer.
 
 An episode abandoned by a reset (a second ``learn()`` that resets, a resume) is a cut: its last row
 reads as a time-limit truncation, it gets no bonus and no return-to-go or n-step sum runs across it.
@@ -161,7 +161,7 @@ def test_assert_relabelled_catches_a_bonus_on_an_abandoned_episode() -> None:
     obs = np.array([[0, 0, 0], [0, 0, 1], [0, 1, 0], [0, 1, 1], [0, 1, 2], [0, 1, 3]])
     good = {"observations": obs, "rewards": np.array([0, 0, 10, 10, 10, 100.0])}
     assert assert_relabelled(good, env=env, horizon=5, bonus=10.0).abandoned == 1
-    joined = {"observations": obs, "rewards": np.array([10, 10, 10, 10, 10, 100.0])}  # the bug of issue 8.1
+    joined = {"observations": obs, "rewards": np.array([10, 10, 10, 10, 10, 100.0])}  # the abandoned episode joined to the next
     with pytest.raises(AssertionError, match=r"abandoned"):
         assert_relabelled(joined, env=env, horizon=5, bonus=10.0)
 

@@ -1,4 +1,4 @@
-"""Issue 8.2: the default bonus follows the learner's γ; the undiscounted bound is never used silently."""
+"""The default bonus follows the learner's γ; the undiscounted bound is never used silently."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 8.5 and 8.7: who owns ζ with R2Callback, and a model that already has a schedule."""
+"""Who owns ζ with R2Callback, and a model that already has a schedule."""
 
 from __future__ import annotations
 

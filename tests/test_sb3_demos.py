@@ -113,7 +113,7 @@ def test_r2_buffer_demos_follow_the_schedule() -> None:
 
 
 def test_one_early_online_success_keeps_the_demo_bonus() -> None:
-    # issue 8.3: zeta over 1 of 100 episodes was 1, and the buffer rewrote the demos' bonus to 0
+    # zeta over the episodes seen so far would be 1 here, and the buffer would rewrite the demos' bonus to 0
     buf = R2ReplayBuffer(100, OBS, ACT, horizon=2, bonus=10.0, schedule_kwargs={"decay": False})
     add_demonstrations(buf, make_demos([3]))
     z, a = np.zeros((1, 3)), np.zeros((1, 2))

@@ -105,7 +105,7 @@ def test_bad_state_names_missing_key() -> None:
 
 
 def test_zeta_counts_unplayed_episodes_as_failures() -> None:
-    # issue 8.3: one early success over a 100-episode window is zeta = 1/100, not 1 (which wiped the bonus)
+    # one early success over a 100-episode window is zeta = 1/100, not 1 (which would wipe the bonus)
     s = BonusSchedule(10.0, window=100, decay=False)
     s.record(True)
     assert s.success_rate == pytest.approx(0.01)

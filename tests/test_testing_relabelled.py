@@ -82,7 +82,7 @@ def test_running_episode_must_stay_raw() -> None:
 
 def test_a_later_episode_without_the_final_step_means_abandoned() -> None:
     # Storage keeps the newest steps, so an episode whose final step is missing while a later episode
-    # is stored was abandoned by a reset (issue 8.1): raw rewards, no bonus.
+    # is stored was abandoned by a reset: raw rewards, no bonus.
     env = TaggedEnv(success_at=3, max_episode_steps=10)
     obs = np.array([[0, 0, 1], [0, 1, 0]], dtype=np.float32)
     checked = assert_relabelled({"observations": obs, "rewards": [0.0, 0.0]}, env=env, horizon=2, bonus=5.0)

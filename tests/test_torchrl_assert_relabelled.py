@@ -1,4 +1,4 @@
-"""`r2wrap.testing.assert_relabelled` on TorchRL buffers filled by a real collector (issue 10)."""
+"""`r2wrap.testing.assert_relabelled` on TorchRL buffers filled by a real collector."""
 
 from __future__ import annotations
 

@@ -185,7 +185,7 @@ def test_resume_without_checkpoint_is_refused(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("method", ["r2", "sail", "fd"])
 def test_resume_from_a_mid_episode_checkpoint_cuts_the_abandoned_episode(tmp_path: Path, method: str) -> None:
-    """Issue 8.1: the end-of-run checkpoint is mid-episode; after --resume its episode reads as a cut."""
+    """The end-of-run checkpoint is mid-episode; after --resume its episode reads as a cut."""
     from r2wrap.training import TrainConfig, train
 
     sys.path.insert(0, str(ROOT / "tests"))
