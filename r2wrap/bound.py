@@ -99,7 +99,7 @@ def no_delay_bonus(success_reward: float, gamma: float) -> float:
         (b = 17.1, R = 100, γ = 0.95, L = 5), a state one step from success is worth 100 if the
         agent finishes now and 155 if it takes six steps: the relabelled problem rewards dawdling
         near the goal. (STIR²'s policy on metaworld/reach-v3 does stall at the goal's edge when its
-        success drops, but a run at b = R(1 − γ) dropped too: benchmarks/RESULTS.md.)
+        success drops, but a run at b = R(1 − γ) dropped too: docs/results/table1.md, the STIR² dip.)
         With ``b ≤ R(1 − γ)``, V(n) never increases with n, for any L; the value does not depend
         on L. Eq. (1)'s bound is the larger of the two exactly when ``γ^L > 1/2`` (the paper's
         γ = 0.95, L = 5: γ^L = 0.77), so a bonus under both is ``min(max_bonus(R, L, γ), R·(1 − γ))``.

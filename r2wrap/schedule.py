@@ -32,7 +32,7 @@ class BonusSchedule:
         yet count as failures (the paper's ζ is the success rate of the last 100 episodes). One early
         success therefore gives ζ = 1/``window`` and a bonus of b·(1 − 1/``window``), not ζ = 1 and
         a bonus of 0, which would also rewrite every stored bonus (demonstrations included) to 0
-        in :class:`r2wrap.sb3.R2ReplayBuffer`. ``benchmarks/zeta_window.py`` shows the difference
+        in :class:`r2wrap.sb3.R2ReplayBuffer`. ``studies/zeta-window/`` shows the difference
         on drawer-close, where random exploration succeeds early.
         The plateau count starts only once ``window`` episodes have been recorded and some success
         has been seen: an agent that has never succeeded keeps its full bonus. Once the decay has

@@ -23,7 +23,7 @@ class BCOnly(SACBC):
         ``learn(total_timesteps)`` makes ``bc_updates`` updates (default ``total_timesteps``) and
         takes **no env step**: ``num_timesteps`` counts updates, so callbacks that act every N calls
         (evaluation, checkpoints) work unchanged. Every method that learns from the env has to beat
-        this floor (measured here: 2000 updates give .85–1.0 on reach-v3 and button-press-v3).
+        this floor (2000 updates give .85–1.0 on reach-v3 and button-press-v3 from the 100 shipped demos).
         Logs ``train/bc_loss`` every 1000 updates. The policy saves and loads as SAC's, the demo
         buffer with it (``BCOnly.load`` can go on learning without the demos written again). The
         recipe settings that shape the critic or the online batch (``demo_fraction``,

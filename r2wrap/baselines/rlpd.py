@@ -221,8 +221,8 @@ class RLPD(HookedSAC):
         + 128), lr 3e-4, γ 0.99. ``defaults("rlpd")`` keeps 10 critics and the min over 2 (the
         batched critic makes 10 cost about 1.4× two), takes UTD 2 instead of 20, and the project's
         shared settings otherwise ([64, 64], batch 64 = 32 online + 32 demo rows, lr 1e-3, γ 0.95,
-        weight decay 1e-4) so that only the recipe differs from the other methods. Measured on the
-        shared 2 cores (reach-v3, 1500 steps of which 1000 train, ``r2wrap train``): 23 env steps/s
+        weight decay 1e-4) so that only the recipe differs from the other methods. Measured on a
+        2-core x86 CPU, one torch thread (reach-v3, 1500 steps of which 1000 train, ``r2wrap train``): 23 env steps/s
         against 33–50 for ``r2`` in the same sequence; per update, 13 ms for a 10-critic critic step
         against 13 ms for SAC's whole update, so each env step costs about 2.3× SAC's. Lower
         ``gradient_steps`` or ``n_critics`` to trade fidelity for speed. Train with one torch

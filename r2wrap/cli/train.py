@@ -21,7 +21,7 @@ examples:
   r2wrap train --resume runs/metaworld-reach-v3/r2-seed0-20260101-120000
   r2wrap train --resume RUN_DIR --steps 40000          (extend a finished run)
 
-Recipes: the default, --recipe best, is the best measured here (benchmarks/RESULTS.md): on Meta-World
+Recipes: the default, --recipe best, is the best of the Table 1 results (docs/results/table1.md): on Meta-World
 every method sees goal-relative features (env option relative_features=true: goal - hand, goal - object,
 object - hand and their lengths), and r2 has a LayerNorm critic (critic_layer_norm=true; rlpd has one
 in every recipe). --recipe paper is the paper's settings: raw observations, no LayerNorm (learning

@@ -1,7 +1,7 @@
 """The slow, obvious reference of R²'s labels for tagged episodes (plain Python loops, no r2wrap maths).
 
 :func:`r2wrap.testing.assert_relabelled` compares stored rewards with these; they are written from
-the method's definition (METHOD-NOTES: final R, the previous L get b, failures and truncations
+the method's definition (the paper's section 2: final R, the previous L get b, failures and truncations
 untouched; ζ over the last ``window`` episodes; episodes that end in the same step share a bonus),
 one step at a time, so that a bug in r2wrap's vectorized code cannot hide itself.
 """
@@ -119,7 +119,7 @@ def episode_timeline(
 
 
 class _ReferenceSchedule:
-    """METHOD-NOTES' schedule, one episode at a time: b·(1−ζ), then a linear decay after a plateau."""
+    """The paper's schedule (section 2.1), one episode at a time: b·(1−ζ), then a linear decay after a plateau."""
 
     def __init__(self, bonus: float, window: int, adaptive: bool, decay: bool, patience: int, decay_episodes: int):
         self.bonus, self.window, self.adaptive = bonus, window, adaptive

@@ -46,7 +46,7 @@ TIME_STEP = 1.0 / 240.0
 #: Physics steps per env step: the policy acts at 24 Hz.
 SUBSTEPS = 10
 #: Constraint-solver iterations per physics step (PyBullet's default is 50): 20 cuts a step's cost by
-#: a third (benchmarks/pybullet_speed.py) and the experts still succeed (benchmarks/pybullet_experts.py).
+#: a third (benchmarks/pybullet_speed.py) and the experts still succeed (datasets/pybullet_experts.py).
 SOLVER_ITERATIONS = 20
 
 

@@ -7,7 +7,7 @@ finger velocities 23:25; Reach has gripper position 0:3, fingers 3:5, velocities
 (dx, dy, dz, gripper) in [-1, 1], where Fetch moves the gripper by ``0.05 * d`` metres a step.
 Being stateless, a rule recovers by itself when the object slips: the next step re-plans from what
 it sees. The success rates over 100 seeded episodes are measured by
-``benchmarks/robotics_experts.py``.
+``datasets/robotics_experts.py``.
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ def slide(obs: Mapping[str, Any]) -> Vec:
     the gripper pushes it until its speed toward the goal reaches sqrt(2·a·D) for the distance D
     left, then holds still and lets it slide. A sliding puck out of the gripper's touch is left
     alone; one that stops short is pushed again. This is the weakest of the four experts (about two
-    episodes in three, ``benchmarks/robotics_experts.py``): the puck does not slow down evenly (its
+    episodes in three, ``datasets/robotics_experts.py``): the puck does not slow down evenly (its
     speed across the main axis of travel lasts longer than along it, and it slows less at low
     speed), so it curves and its stopping point scatters; aiming corrections tried for that (halving
     or enlarging the cross-axis aim, other decelerations) did not do better.
