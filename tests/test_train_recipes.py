@@ -1,4 +1,4 @@
-"""The recipes of ``r2wrap train``: ``best`` by default (what learned in benchmarks/RESULTS.md), ``paper`` one
+"""The recipes of ``r2wrap train``: ``best`` by default (what learned in docs/results/table1.md), ``paper`` one
 flag away, and run folders from before recipes existed read back with the settings they ran."""
 
 from __future__ import annotations
