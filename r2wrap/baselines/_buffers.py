@@ -14,20 +14,25 @@ from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from r2wrap.baselines._sac import as_batch
+from r2wrap.errors import InvalidParameterError
 from r2wrap.sb3 import R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
+from r2wrap.sb3.success_store import SuccessRecorderMixin, SuccessShelf, used_rows, validate_success_store, write_shelf
 from r2wrap.transitions import Transitions
 
 __all__ = [
+    "DemoSuccesses",
     "NStepPairReplayBuffer",
     "R2NStepPairReturnReplayBuffer",
     "R2ReturnReplayBuffer",
     "ReturnReplayBuffer",
     "ReturnsMixin",
+    "SuccessRecordingReplayBuffer",
     "TwoHorizonMixin",
     "discounted_returns",
     "peek_env_indices",
+    "recording_buffer_class",
 ]
 
 
@@ -232,5 +237,73 @@ class R2ReturnReplayBuffer(ReturnsMixin, R2ReplayBuffer):
     """The R² buffer with each episode's discounted return-to-go (bonus included)."""
 
 
-class R2NStepPairReturnReplayBuffer(ReturnsMixin, TwoHorizonMixin, R2NStepReplayBuffer):
-    """The R² n-step buffer with both views and the returns (STIR²)."""
+class R2NStepPairReturnReplayBuffer(SuccessRecorderMixin, ReturnsMixin, TwoHorizonMixin, R2NStepReplayBuffer):
+    """The R² n-step buffer with both views and the returns (STIR²); it records successes when asked to.
+
+    Note:
+        The recorder (:class:`r2wrap.sb3.success_store.SuccessRecorderMixin`) is off unless the
+        learner turns it on (STIR²'s ``success_store``): ``add`` is then the parent's, unchanged.
+    """
+
+
+class SuccessRecordingReplayBuffer(SuccessRecorderMixin, ReplayBuffer):
+    """SB3's ``ReplayBuffer`` that records its successful episodes for a learner's demo buffer (SAC-BC)."""
+
+
+def recording_buffer_class(cls: type | None, success_store: int) -> type | None:
+    """The online buffer class of a learner with a demo buffer of its own, able to record its successes.
+
+    Note:
+        ``success_store=0``: ``cls`` as it is. Otherwise SB3's ``ReplayBuffer`` (or None, SB3's
+        default) becomes :class:`SuccessRecordingReplayBuffer`; a class with the recorder stays.
+
+    Raises:
+        InvalidParameterError: ``success_store`` > 0 and a buffer class that cannot record.
+    """
+    if not validate_success_store(success_store):
+        return cls
+    if cls is None or cls is ReplayBuffer:
+        return SuccessRecordingReplayBuffer
+    if issubclass(cls, SuccessRecorderMixin):
+        return cls
+    raise InvalidParameterError(
+        f"`success_store`={success_store} records the online successes in the replay buffer, but "
+        f"{cls.__name__} cannot: use a class built on r2wrap.sb3.success_store.SuccessRecorderMixin, "
+        "or set success_store=0"
+    )
+
+
+class DemoSuccesses:
+    """A learner's online successes in its own demo buffer (SAC-BC, STIR² with ``success_store=K``).
+
+    Note:
+        The online buffer records each successful episode (:class:`SuccessRecorderMixin`);
+        :meth:`take`, called before each demo sample, moves them onto the shelf (at most K
+        transitions, the oldest online-sourced episodes evicted first) and writes the shelf after
+        the demonstrations with the options the demos were written with
+        (:func:`r2wrap.sb3.success_store.write_shelf`): R² labels from the shared schedule, stored
+        returns and n-step views for STIR², raw rewards for SAC-BC. The demonstrations' rows are
+        never written. Kept on the model, so ``model.save`` keeps it with the demo buffer.
+    """
+
+    def __init__(self, cap: int) -> None:
+        self.shelf = SuccessShelf(cap)
+        self.demo_rows = 0
+        self.options: dict[str, Any] = {}
+        self._due = False  # the demo buffer was made anew: the shelf is to be written again
+
+    def demos_written(self, store: ReplayBuffer, options: dict[str, Any]) -> None:
+        """The demo buffer now holds only demonstrations, written with ``options``."""
+        self.demo_rows, self.options = used_rows(store), dict(options)
+        self._due = bool(self.shelf.episodes)
+
+    def take(self, online: ReplayBuffer, store: ReplayBuffer) -> ReplayBuffer:
+        """The demo buffer with the successes ``online`` recorded since the last call (grown if needed)."""
+        if not isinstance(online, SuccessRecorderMixin):
+            return store
+        online.record_successes(self.shelf.cap)  # a no-op once on; on again after load_replay_buffer
+        admitted = [self.shelf.admit(t) for t in online.pop_successes()]
+        if any(admitted) or self._due:
+            store = write_shelf(store, self.demo_rows, self.shelf, self.options)
+            self._due = False
+        return store

@@ -65,7 +65,9 @@ def _r2_buffer_kwargs(own: dict[str, Any], kw: dict[str, Any]) -> dict[str, Any]
     return {**r2, **(kw.pop("replay_buffer_kwargs", None) or {})}
 
 
-def _mixed(kw: dict[str, Any], base: type, demos: Transitions, fraction: float, relabel: bool) -> dict[str, Any]:
+def _mixed(
+    kw: dict[str, Any], base: type, demos: Transitions, fraction: float, relabel: bool, success_store: int = 0
+) -> dict[str, Any]:
     """``kw`` with ``base`` swapped for its demo-mix form, the demos written into its store.
 
     The demos travel in ``replay_buffer_kwargs``, which SB3 saves with the model: ``Cls.load``
@@ -80,6 +82,8 @@ def _mixed(kw: dict[str, Any], base: type, demos: Transitions, fraction: float, 
         )
     rb = dict(kw.get("replay_buffer_kwargs") or {})
     rb.update(demo_fraction=fraction, demos=demos, demo_options={"relabel": relabel, "gamma": kw["gamma"]})
+    if success_store:  # online successes into the store too (r2wrap.sb3.success_store)
+        rb["success_store"] = success_store
     return {**kw, "replay_buffer_class": mixed, "replay_buffer_kwargs": rb}
 
 
@@ -136,7 +140,10 @@ def _own_demo_batch(cls: Any) -> Callable[..., Built]:
     """SAC-BC, BC-only: a demo buffer of their own; ``demo_fraction`` goes to the learner."""
 
     def build(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
-        model = _make(cls, env, {**own, "demo_fraction": common["recipe"]["demo_fraction"]}, kw, common)
+        own = {**own, "demo_fraction": common["recipe"]["demo_fraction"]}
+        if common["recipe"].get("success_store"):
+            own["success_store"] = common["recipe"]["success_store"]
+        model = _make(cls, env, own, kw, common)
         if demos is not None:
             model.add_demonstrations(demos)
         return model, []
@@ -175,9 +182,15 @@ def _r2_buffer(cls: Any) -> Callable[..., Built]:
         rb = _r2_buffer_kwargs(own, kw)
         base = R2DictReplayBuffer if _is_dict(env) else R2ReplayBuffer
         kw = {**kw, "replay_buffer_class": base, "replay_buffer_kwargs": rb}
-        fraction = common["recipe"]["demo_fraction"]
+        fraction, store = common["recipe"]["demo_fraction"], common["recipe"].get("success_store", 0)
+        if store and demos is None:
+            raise InvalidParameterError(
+                f"`success_store`={store!r} writes online successes into the demo store beside the demonstrations; "
+                "there are none (demos=None): pass demonstrations (--demos) or set success_store=0"
+            )
         if demos is not None and fraction > 0:
-            return _make(cls, env, own, _mixed(kw, R2ReplayBuffer, demos, fraction, relabel=True), common), []
+            mixed = _mixed(kw, R2ReplayBuffer, demos, fraction, relabel=True, success_store=store)
+            return _make(cls, env, own, mixed, common), []
         model = _make(cls, env, own, kw, common)  # demo_fraction=0: the demos in the main buffer, as before
         if demos is not None:
             add_demonstrations(model.replay_buffer, demos, horizon=rb["horizon"], mode=rb["mode"], relabel=True)
@@ -189,6 +202,8 @@ def _r2_buffer(cls: Any) -> Callable[..., Built]:
 def _stir2(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[str, Any], **common: Any) -> Built:
     rb = _r2_buffer_kwargs(own, kw)
     own = {**own, "demo_fraction": common["recipe"]["demo_fraction"]}
+    if common["recipe"].get("success_store"):
+        own["success_store"] = common["recipe"]["success_store"]
     model = _make(STIR2, env, own, {**kw, "replay_buffer_kwargs": rb}, common)
     assert demos is not None  # registry.NEEDS_DEMOS
     model.add_demonstrations(demos, horizon=rb["horizon"], mode=rb["mode"])

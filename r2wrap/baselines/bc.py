@@ -7,10 +7,12 @@ from typing import Any, ClassVar
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 
+from r2wrap.baselines._buffers import DemoSuccesses, recording_buffer_class
 from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.sb3.demo_mix import demo_rows, validate_demo_fraction
+from r2wrap.sb3.success_store import SuccessRecorderMixin, validate_success_store
 from r2wrap.transitions import Transitions
 
 __all__ = ["SACBC", "bc_loss"]
@@ -51,6 +53,11 @@ class SACBC(HookedSAC):
         draws ``batch_size`` online and ``demo_batch_size`` demo rows; a number f draws one batch of
         ``batch_size`` rows, ``round(batch_size·f)`` of them demo rows (as
         :class:`r2wrap.sb3.DemoMixReplayBuffer`), and ``demo_batch_size`` is not used.
+        ``success_store=K`` (transitions, default 0: off) writes each successful online episode into
+        the demo buffer too, labelled as the demos are (:class:`r2wrap.baselines._buffers.DemoSuccesses`;
+        at most K transitions from online successes, the oldest evicted first, never the demos), so
+        the BC term also clones the agent's own successes; the online buffer records them
+        (SB3's ``ReplayBuffer`` becomes :class:`r2wrap.baselines._buffers.SuccessRecordingReplayBuffer`).
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv
@@ -67,6 +74,7 @@ class SACBC(HookedSAC):
         q_filter: keep only demo rows where the critic prefers the demo action.
         demo_batch_size: demo rows per update (64 as the prototype; ``batch_size`` are online rows).
         demo_fraction: None, or the share of one batch of ``batch_size`` rows drawn from the demos, in [0, 1].
+        success_store: transitions of the demo buffer that online successes may take (0: none).
         **kwargs: SB3 SAC's.
     """
 
@@ -81,6 +89,7 @@ class SACBC(HookedSAC):
         q_filter: bool = False,
         demo_batch_size: int = 64,
         demo_fraction: float | None = None,
+        success_store: int = 0,
         **kwargs: Any,
     ) -> None:
         if lambda_bc < 0:
@@ -89,12 +98,18 @@ class SACBC(HookedSAC):
             raise InvalidParameterError(f"`demo_batch_size` should be an integer >= 1. Received {demo_batch_size!r}")
         self.lambda_bc, self.q_filter, self.demo_batch_size = float(lambda_bc), bool(q_filter), demo_batch_size
         self.demo_fraction = None if demo_fraction is None else validate_demo_fraction(demo_fraction)
+        self.success_store = validate_success_store(success_store)
+        self.demo_successes = DemoSuccesses(self.success_store) if self.success_store else None
+        if self.success_store:
+            kwargs["replay_buffer_class"] = recording_buffer_class(kwargs.get("replay_buffer_class"), success_store)
         super().__init__(policy, env, **kwargs)
 
     def _setup_model(self) -> None:
         super()._setup_model()
         # SB3's load() puts the saved attributes in place and then calls _setup_model: keep the demos.
         self.__dict__.setdefault("demo_buffer", None)
+        if getattr(self, "success_store", 0) and isinstance(self.replay_buffer, SuccessRecorderMixin):
+            self.replay_buffer.record_successes(self.success_store)
 
     def add_demonstrations(self, demos: Transitions, **kwargs: Any) -> int:
         """Write ``demos`` into a demo buffer of the replay buffer's class, sized to hold them all."""
@@ -115,7 +130,11 @@ class SACBC(HookedSAC):
             n_envs=self.n_envs,
             **rb_kwargs,
         )
-        return self._write_demos(self.demo_buffer, demos, **kwargs)
+        n = self._write_demos(self.demo_buffer, demos, **kwargs)
+        successes = getattr(self, "demo_successes", None)
+        if successes is not None:  # online successes go after these demos, written as they were
+            successes.demos_written(self.demo_buffer, {"relabel": self.demo_relabel, "gamma": self.gamma, **kwargs})
+        return n
 
     def _sample_demos(self, n: int | None = None) -> Batch:
         buf = self.demo_buffer
@@ -123,6 +142,9 @@ class SACBC(HookedSAC):
             raise NoDemonstrationsError(
                 f"{type(self).__name__} has no demonstrations: call model.add_demonstrations(demos) before learn()"
             )
+        successes = getattr(self, "demo_successes", None)
+        if successes is not None and self.replay_buffer is not None:  # the online successes since the last sample
+            self.demo_buffer = buf = successes.take(self.replay_buffer, buf)
         if isinstance(buf, R2BufferMixin):
             if isinstance(self.replay_buffer, R2BufferMixin):
                 buf.schedule = self.replay_buffer.schedule  # one schedule, also after load() or a resume

@@ -85,6 +85,10 @@ _RECIPE_BY_METHOD: dict[str, dict[str, Any]] = {
     "bconly": {"demo_fraction": None},
     "rlpd": {"demo_fraction": 0.5, "critic_layer_norm": True, "n_critics": 10, "gradient_steps": 2},
 }
+# success_store: how many transitions of the demo store online successes may take, each successful
+# episode written there as it ends (0: off, as every run before it); the methods with a demo store
+# (r2's demo mix, the BC learners' demo buffer), r2wrap.sb3.success_store.
+SUCCESS_STORE_METHODS: frozenset[str] = frozenset({"r2", "bc", "stir2"})
 # What the `best` recipe changes in a method's `paper` settings (RECIPES says what was measured).
 # stir2 keeps no LayerNorm: it helped on the raw observation (reach .57 -> .85) but `stir2-rel` is 1.00
 # on reach, press and close without it, and the two together were not measured.
@@ -252,7 +256,9 @@ def defaults(method: str, recipe: str = DEFAULT_RECIPE) -> dict[str, Any]:
         ``n_critics``, ``gradient_steps`` (updates per env step), ``learning_rate``, ``her`` (SB3's
         ``HerReplayBuffer``, 4 "future" goals; goal-conditioned Dict-observation envs only),
         ``cql_weight`` (a conservative term on the policy's actions in the critic loss,
-        :class:`r2wrap.baselines._sac.HookedSAC`; ``sac`` and ``r2`` then train with HookedSAC) — and the
+        :class:`r2wrap.baselines._sac.HookedSAC`; ``sac`` and ``r2`` then train with HookedSAC),
+        ``success_store`` (``r2``, ``bc``, ``stir2``: transitions of the demo store that online
+        successes may take, each written there as it ends; 0, the default: none) — and the
         method's own weights: ``lambda_n``/``n_steps`` (n-step TD),
         ``lambda_bc``/``q_filter``/``demo_batch_size`` (BC term), ``sail_alpha``/``sail_clip`` (SAIL),
         ``horizon``/``bonus``/``success_reward``/``mode``/``adaptive``/``decay`` (R²),
@@ -282,7 +288,8 @@ def defaults(method: str, recipe: str = DEFAULT_RECIPE) -> dict[str, Any]:
     """
     m = _check_method(method)
     best = _BEST_BY_METHOD.get(m, {}) if _check_recipe(recipe) == "best" else {}
-    return copy.deepcopy({**_SAC, **_RECIPE, **_RECIPE_BY_METHOD.get(m, {}), **_METHOD_KEYS[m], **best})
+    store = {"success_store": 0} if m in SUCCESS_STORE_METHODS else {}
+    return copy.deepcopy({**_SAC, **_RECIPE, **_RECIPE_BY_METHOD.get(m, {}), **store, **_METHOD_KEYS[m], **best})
 
 
 def recipe_env_options(task: str, recipe: str = DEFAULT_RECIPE) -> dict[str, Any]:
@@ -368,11 +375,26 @@ def _validate_hyper(method: str, hyper: dict[str, Any] | None, recipe: str = DEF
     if h.get("bc_updates") is not None and (not isinstance(h["bc_updates"], int) or h["bc_updates"] < 1):
         raise InvalidParameterError(f"`bc_updates` should be None or an integer >= 1. Received {h['bc_updates']!r}")
     _validate_recipe(method, h)
+    _check_success_store(method, h)
     return h
 
 
 def _is_int(value: object, minimum: int) -> bool:
     return bool(isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum)
+
+
+def _check_success_store(method: str, h: dict[str, Any]) -> None:
+    """``success_store``: an integer >= 0; for ``r2`` only with the demo mix (its store)."""
+    if "success_store" not in h:
+        return
+    k = h["success_store"]
+    if not _is_int(k, 0):
+        raise InvalidParameterError(f"`success_store` should be an integer >= 0 (transitions; 0: off). Received {k!r}")
+    if k and method == "r2" and h["demo_fraction"] == 0:
+        raise InvalidParameterError(
+            f"`success_store`={k!r} writes online successes into r2's demo store, which only the demo mix has: "
+            "`demo_fraction` should be > 0. Received 0"
+        )
 
 
 def _validate_recipe(method: str, h: dict[str, Any]) -> None:
@@ -512,6 +534,8 @@ def _split(method: str, h: dict[str, Any]) -> tuple[dict[str, Any], dict[str, An
     """SB3 SAC kwargs (net_arch/weight_decay/n_critics folded into policy_kwargs), the method's own, the recipe's."""
     own = {k: h.pop(k) for k in list(h) if k in _METHOD_KEYS[method]}
     recipe = {k: h.pop(k) for k in ("demo_fraction", "critic_layer_norm", "her", "cql_weight")}
+    if "success_store" in h:
+        recipe["success_store"] = h.pop("success_store")
     policy_kwargs = dict(h.pop("policy_kwargs", None) or {})
     policy_kwargs.setdefault("net_arch", h.pop("net_arch"))
     policy_kwargs.setdefault("n_critics", h.pop("n_critics"))
