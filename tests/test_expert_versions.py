@@ -9,7 +9,8 @@ pytest.importorskip("metaworld")
 
 from r2wrap.datasets import build_dataset, dataset_id, dataset_version, load
 from r2wrap.errors import InvalidParameterError
-from r2wrap.experts import EXPERT_VERSIONS, Expert, FingersReachPolicy, for_task
+from r2wrap.tasks import EXPERT_VERSIONS, for_task
+from r2wrap.tasks.metaworld.experts import Expert, FingersReachPolicy
 from tests._scripts import load_script
 
 

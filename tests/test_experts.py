@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from r2wrap import InvalidParameterError
-from r2wrap.experts import Expert, for_task
-from r2wrap.tasks import METAWORLD, make_env
+from r2wrap.tasks import METAWORLD, for_task, make_env
+from r2wrap.tasks.metaworld.experts import Expert
 
 policies = pytest.importorskip("metaworld.policies")
 pytestmark = pytest.mark.filterwarnings("ignore:Constant")

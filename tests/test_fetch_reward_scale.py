@@ -6,8 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from r2wrap.experts import for_task
-from r2wrap.tasks import gym_id, make_env
+from r2wrap.tasks import for_task, gym_id, make_env
 from r2wrap.tasks.robotics import ROBOTICS
 
 pytest.importorskip("gymnasium_robotics")

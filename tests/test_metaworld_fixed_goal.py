@@ -9,7 +9,7 @@ from r2wrap.errors import InvalidParameterError
 
 pytest.importorskip("metaworld")
 
-from r2wrap.tasks.metaworld_env import MetaWorldTask
+from r2wrap.tasks.metaworld.env import MetaWorldTask
 
 
 def _goal(env: MetaWorldTask, seed: int | None = None) -> np.ndarray:

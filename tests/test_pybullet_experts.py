@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from r2wrap.experts import for_task
-from r2wrap.tasks import PYBULLET, make_env
+from r2wrap.tasks import PYBULLET, for_task, make_env
 
 pytest.importorskip("pybullet")
 

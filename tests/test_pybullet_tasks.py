@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from r2wrap import InvalidParameterError, RewardRelabelWrapper
-from r2wrap.experts import for_task
-from r2wrap.tasks import PYBULLET, episode_limit, gym_id, make_env, resolve_task
+from r2wrap.tasks import PYBULLET, episode_limit, for_task, gym_id, make_env, resolve_task
 from r2wrap.tasks.pybullet.env import PyBulletTask
 from r2wrap.tasks.pybullet.experts import WaypointExpert
 from r2wrap.tasks.pybullet.robot import MAX_STEP

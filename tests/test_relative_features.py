@@ -10,7 +10,7 @@ pytest.importorskip("metaworld")
 from r2wrap.datasets import fit_to_env
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.tasks import make_env
-from r2wrap.tasks.metaworld_env import MetaWorldTask
+from r2wrap.tasks.metaworld.env import MetaWorldTask
 from r2wrap.transitions import Transitions
 
 

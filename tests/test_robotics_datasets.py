@@ -22,8 +22,7 @@ from r2wrap.datasets.build import _episode_seeds, record_episode
 from r2wrap.datasets.convert import as_records
 from r2wrap.datasets.digest import content_digest
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
-from r2wrap.experts import for_task
-from r2wrap.tasks import make_env
+from r2wrap.tasks import for_task, make_env
 
 pytest.importorskip("gymnasium_robotics")
 pytest.importorskip("minari")
@@ -43,7 +42,7 @@ def test_tiny_build_with_dict_observations_loads_back_equal(r2_minari_path: Path
     ds = build_dataset("robotics/FetchReach-v4", episodes=2, seed=0, progress=False)
     meta = ds.storage.metadata
     assert meta["dataset_id"] == REACH and meta["task"] == "robotics/FetchReach-v4"
-    assert meta["algorithm_name"] == "r2wrap.tasks.robotics_experts.reach"
+    assert meta["algorithm_name"] == "r2wrap.tasks.robotics.experts.reach"
     assert any(r.startswith("gymnasium-robotics==") for r in meta["requirements"])
     loaded = load(REACH)  # checks the content digest too
     assert isinstance(loaded.observation_space, gym.spaces.Dict)

@@ -9,8 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from r2wrap.experts import for_task
-from r2wrap.tasks import make_env
+from r2wrap.tasks import for_task, make_env
 
 pytest.importorskip("gymnasium_robotics")
 sb3 = pytest.importorskip("stable_baselines3")

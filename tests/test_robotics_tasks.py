@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from r2wrap.errors import InvalidParameterError
-from r2wrap.experts import for_task
-from r2wrap.tasks import TASKS, episode_limit, gym_id, make_env
-from r2wrap.tasks.robotics import FETCH_TASKS, ROBOTICS, FetchTask
-from r2wrap.tasks.robotics_experts import FetchExpert
+from r2wrap.tasks import TASKS, episode_limit, for_task, gym_id, make_env
+from r2wrap.tasks.robotics import FETCH_TASKS, ROBOTICS
+from r2wrap.tasks.robotics.env import FetchTask
+from r2wrap.tasks.robotics.experts import FetchExpert
 
 pytest.importorskip("gymnasium_robotics")
 

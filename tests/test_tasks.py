@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from r2wrap import InvalidParameterError, RewardRelabelWrapper
-from r2wrap.experts import for_task
 from r2wrap.tasks import (
     EPISODE_LIMITS,
     METAWORLD,
@@ -19,12 +18,13 @@ from r2wrap.tasks import (
     SUITES,
     TASKS,
     episode_limit,
+    for_task,
     gym_id,
     make_env,
     resolve_task,
     suite_of,
 )
-from r2wrap.tasks.metaworld_env import MetaWorldTask
+from r2wrap.tasks.metaworld.env import MetaWorldTask
 
 metaworld = pytest.importorskip("metaworld")
 policies = pytest.importorskip("metaworld.policies")

@@ -1,9 +1,13 @@
 """The tasks in R² form, by suite, registered with Gymnasium under string entry points.
 
 ``import r2wrap.tasks`` registers every task (``r2wrap/MetaWorld-<task>`` for the 50 Meta-World v3
-tasks, ``r2wrap/PyBullet-<task>`` for the four PyBullet ones) without importing a simulator;
-building one (:func:`make_env`, ``gym.make``) needs its suite's extra: ``pip install
-"r2wrap[metaworld]"`` or ``"r2wrap[pybullet]"``.
+tasks, ``r2wrap/PyBullet-<task>`` for the four PyBullet ones, ``r2wrap/Robotics-<task>`` for the
+four Fetch ones) without importing a simulator; building one (:func:`make_env`, ``gym.make``) needs
+its suite's extra: ``pip install "r2wrap[metaworld]"``, ``"r2wrap[pybullet]"`` or ``"r2wrap[robotics]"``.
+
+Each suite is a package laid out alike: ``names`` (its task names and time limits), ``env`` (its
+Gymnasium env), ``experts`` (its scripted expert) and, in its ``__init__``, its :class:`Suite`
+entry, which :mod:`r2wrap.tasks.registry` reads.
 
 Example:
     >>> import gymnasium as gym
@@ -16,9 +20,15 @@ Example:
 
 from __future__ import annotations
 
-from r2wrap.tasks.names import EPISODE_LIMITS, METAWORLD, METAWORLD_V3, Suite
-from r2wrap.tasks.pybullet.names import PYBULLET
+from r2wrap.tasks._suite import Suite
+from r2wrap.tasks.metaworld import EPISODE_LIMITS, METAWORLD, METAWORLD_V3
+from r2wrap.tasks.pybullet import PYBULLET
+
+# Public too, not yet in __all__ (their API entries come with it): for_task, EXPERT_VERSIONS, ROBOTICS.
+from r2wrap.tasks.registry import EXPERT_VERSIONS as EXPERT_VERSIONS
 from r2wrap.tasks.registry import SUITES, TASKS, episode_limit, gym_id, make_env, register_tasks, resolve_task, suite_of
+from r2wrap.tasks.registry import for_task as for_task
+from r2wrap.tasks.robotics import ROBOTICS as ROBOTICS
 
 __all__ = [
     "EPISODE_LIMITS",

@@ -1,28 +1,35 @@
-"""The suites of tasks, their Gymnasium registration, and :func:`make_env`, which returns a task in R² form.
+"""The suites of tasks, their Gymnasium registration, :func:`make_env` (a task in R² form) and :func:`for_task`.
 
-A suite (:class:`~r2wrap.tasks.names.Suite`) is one line of :data:`SUITES`; every function here
-dispatches on a task name's prefix (``metaworld/``, ``pybullet/``, ...).
+A suite is a package of ``r2wrap.tasks`` (``metaworld``, ``pybullet``, ``robotics``) whose
+:class:`~r2wrap.tasks.Suite` entry is one line of :data:`SUITES`; every function here dispatches on a
+task name's prefix (``metaworld/``, ``pybullet/``, ...) to the suite's entry. This module imports
+the suites, never the reverse.
 """
 
 from __future__ import annotations
 
-import difflib
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks.names import METAWORLD, Suite
-from r2wrap.tasks.pybullet.names import PYBULLET
+from r2wrap.tasks._suite import Suite, check_expert_version, unknown_task
+from r2wrap.tasks.metaworld import METAWORLD
+from r2wrap.tasks.pybullet import PYBULLET
 from r2wrap.tasks.robotics import ROBOTICS
 from r2wrap.wrapper import RewardRelabelWrapper
 
 __all__ = [
     "ENV_OPTIONS",
+    "EXPERT_VERSIONS",
     "SUITES",
     "TASKS",
     "WRAPPER_OPTIONS",
     "episode_limit",
+    "for_task",
     "gym_id",
     "make_env",
     "register_tasks",
@@ -30,12 +37,18 @@ __all__ = [
     "suite_of",
 ]
 
-#: Every suite by prefix, in listing order. A new suite is one entry here (and one in
-#: ``r2wrap.experts``); the ``robotics/`` suite (Gymnasium-Robotics Fetch) goes after ``pybullet``.
+#: Every suite by prefix, in listing order: a new suite is a package with its :class:`Suite` entry,
+#: and one entry here.
 SUITES: dict[str, Suite] = {suite.prefix: suite for suite in (METAWORLD, PYBULLET, ROBOTICS)}
 
 #: The names r2wrap accepts, ``"<suite>/<task>"`` (a bare Meta-World name works too).
 TASKS: tuple[str, ...] = tuple(task for suite in SUITES.values() for task in suite.tasks)
+
+#: The expert versions beyond 0 (the suite's own expert), by task: version -> the policy class that
+#: replaces the suite's. A dataset's id carries its version (``.../expert-v1``).
+EXPERT_VERSIONS: dict[str, Mapping[int, type]] = {
+    f"{suite.prefix}/{name}": versions for suite in SUITES.values() for name, versions in suite.expert_versions.items()
+}
 
 #: Options of :func:`make_env` that go to a Meta-World env (``gym.make``); see ``Suite.env_options``
 #: for the other suites'.
@@ -74,14 +87,7 @@ def resolve_task(task: object) -> str:
         for suite in SUITES.values():
             if suite.bare_names and task in suite.limits:
                 return f"{suite.prefix}/{task}"
-    text = str(task)
-    prefix, _, bare = text.rpartition("/")
-    pool = [t for t in TASKS if not prefix or t.startswith(f"{prefix}/")] or list(TASKS)
-    by_bare = {t.rsplit("/", 1)[-1]: t for t in pool}
-    close = [by_bare[b] for b in difflib.get_close_matches(bare, list(by_bare), n=3, cutoff=0.6)]
-    rest = [t for t in TASKS if t not in close]
-    head = f"closest: {', '.join(close)}; " if close else ""
-    raise InvalidParameterError(f"unknown task {task!r}; {head}valid tasks: {', '.join(rest)}")
+    raise unknown_task(task, TASKS)
 
 
 def suite_of(task: str) -> Suite:
@@ -192,3 +198,46 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> gym.Env[Any,
     env.unwrapped.seed_next_reset(seed)  # type: ignore[attr-defined]
     env.action_space.seed(seed)
     return env
+
+
+def for_task(
+    task: str, noise: float = 0.0, seed: int | None = None, version: int = 0
+) -> Callable[[ArrayLike], NDArray[np.float32]]:
+    """The scripted expert of a task, as a function ``obs -> action``.
+
+    Note:
+        The expert is the ``expert`` of the task's suite (:func:`suite_of`): Meta-World's scripted
+        policy (:class:`~r2wrap.tasks.metaworld.experts.Expert`), a PyBullet waypoint plan
+        (:class:`~r2wrap.tasks.pybullet.experts.WaypointExpert`) or a Fetch one
+        (:class:`~r2wrap.tasks.robotics.experts.FetchExpert`). Each has a ``rng`` attribute, the
+        generator of its noise.
+
+    Example:
+        >>> env = make_env("metaworld/reach-v3", seed=0)
+        >>> expert = for_task("metaworld/reach-v3")
+        >>> obs, _ = env.reset()
+        >>> for step in range(150):
+        ...     obs, reward, terminated, truncated, info = env.step(expert(obs))
+        ...     if terminated or truncated:
+        ...         break
+        >>> terminated, reward
+        (True, 100.0)
+
+    Args:
+        task: a task name of :data:`TASKS`.
+        noise: standard deviation of Gaussian action noise (0: the scripted policy as is).
+        seed: seed of the noise.
+        version: 0 (the suite's expert) or one of the task's :data:`EXPERT_VERSIONS`.
+
+    Raises:
+        InvalidParameterError: an unknown task, a negative noise, a version the task does not have,
+            or a suite without an expert.
+        DependencyNotInstalled: the suite's simulator is not installed.
+    """
+    name = resolve_task(task)
+    suite = suite_of(name)
+    check_expert_version(name, version, EXPERT_VERSIONS.get(name, {}))
+    if suite.expert is None:
+        raise InvalidParameterError(f"the {suite.prefix}/ suite has no scripted expert (task {name!r})")
+    extra = {"version": version} if version else {}
+    return suite.expert(name, noise=noise, seed=seed, **extra)

@@ -45,8 +45,8 @@ from numpy.typing import NDArray
 
 from r2wrap._deps import require
 from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks.metaworld.names import metaworld_name
 from r2wrap.tasks.mujoco_copies import from_plain_state, plain_state
-from r2wrap.tasks.names import metaworld_name
 
 __all__ = ["MetaWorldTask"]
 

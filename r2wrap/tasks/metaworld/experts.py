@@ -1,13 +1,12 @@
-"""Scripted experts of every task, by suite: Meta-World's ``metaworld.policies``, PyBullet's waypoint plans.
+"""Meta-World's scripted experts: ``metaworld.policies`` as ``obs -> action``, and r2wrap's own versions.
 
-:func:`for_task` dispatches on the task's prefix through :data:`FACTORIES`; a new suite is one line there.
+:class:`Expert` is the suite's expert (:data:`r2wrap.tasks.METAWORLD`'s ``expert``); version 0 is
+Meta-World's scripted policy, a later version one of :data:`POLICY_VERSIONS`.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -15,19 +14,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from r2wrap._deps import require
 from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks.metaworld_env import GOAL, HAND
-from r2wrap.tasks.names import metaworld_name
-from r2wrap.tasks.registry import resolve_task
+from r2wrap.tasks._suite import check_expert_version
+from r2wrap.tasks.metaworld.env import GOAL, HAND
+from r2wrap.tasks.metaworld.names import metaworld_name
 
-__all__ = ["EXPERT_VERSIONS", "FACTORIES", "Expert", "FingersReachPolicy", "for_task"]
-
-#: The expert of each suite, ``"module:callable"`` built as ``callable(task, noise=, seed=)`` and
-#: imported on first use. The ``robotics/`` suite's goes after ``pybullet``.
-FACTORIES: dict[str, str] = {
-    "metaworld": "r2wrap.experts:Expert",
-    "pybullet": "r2wrap.tasks.pybullet.experts:WaypointExpert",
-    "robotics": "r2wrap.tasks.robotics_experts:FetchExpert",
-}
+__all__ = ["FINGERS_BELOW_HAND", "POLICY_VERSIONS", "Expert", "FingersReachPolicy"]
 
 #: Where Meta-World's reach success is measured (``tcp_center``, the fingers' centre) against the
 #: hand position the observation holds: 4.5 cm below it (the gripper's orientation is fixed).
@@ -58,9 +49,16 @@ class FingersReachPolicy:
         return np.concatenate([delta, [0.0]])
 
 
-#: The expert versions beyond 0 (the suite's own expert), by task: version -> the policy class that
-#: replaces Meta-World's. A dataset's id carries its version (``.../expert-v1``).
-EXPERT_VERSIONS: dict[str, dict[int, type]] = {"metaworld/reach-v3": {1: FingersReachPolicy}}
+# The shipped dataset r2wrap/metaworld-reach-v3/expert-v1 names its policy (``algorithm_name``) by the
+# class's module and name, as r2wrap.datasets.build reads them; a rebuild must give the same metadata.
+FingersReachPolicy.__module__ = "r2wrap.experts"
+# doctest collects a class only from the module its __module__ names: run this one's example here.
+__test__ = {"FingersReachPolicy": FingersReachPolicy}
+
+#: The expert versions beyond 0 (Meta-World's scripted policy), by task name (without the prefix):
+#: version -> the policy class that replaces Meta-World's. A dataset's id carries its version
+#: (``.../expert-v1``).
+POLICY_VERSIONS: dict[str, dict[int, type]] = {"reach-v3": {1: FingersReachPolicy}}
 
 
 class Expert:
@@ -75,7 +73,7 @@ class Expert:
         task: a task name (``"metaworld/reach-v3"``).
         noise: standard deviation of the Gaussian noise added to each action dim (≥ 0).
         seed: seed of the noise (None: fresh entropy).
-        version: 0, Meta-World's scripted policy; a version of :data:`EXPERT_VERSIONS` (reach-v3's 1:
+        version: 0, Meta-World's scripted policy; a version of :data:`POLICY_VERSIONS` (reach-v3's 1:
             :class:`FingersReachPolicy`).
 
     Raises:
@@ -86,10 +84,10 @@ class Expert:
         name = metaworld_name(task)
         if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
             raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
-        _check_version(f"metaworld/{name}", version)
+        check_expert_version(f"metaworld/{name}", version, POLICY_VERSIONS.get(name, {}))
         policies = require("metaworld.policies")
         self.task, self.noise, self.version = f"metaworld/{name}", float(noise), int(version)
-        own = EXPERT_VERSIONS.get(self.task, {}).get(version)
+        own = POLICY_VERSIONS.get(name, {}).get(version)
         self.policy: Any = own() if own is not None else policies.ENV_POLICY_MAP[name]()
         self.rng = np.random.default_rng(seed)
 
@@ -103,50 +101,3 @@ class Expert:
     def __repr__(self) -> str:
         version = f", version={self.version}" if self.version else ""
         return f"Expert({self.task!r}, noise={self.noise}{version})"
-
-
-def _check_version(task: str, version: object) -> None:
-    valid = [0, *EXPERT_VERSIONS.get(task, {})]
-    if isinstance(version, bool) or not isinstance(version, int) or version not in valid:
-        raise InvalidParameterError(f"{task} has no expert version {version!r}; valid: {', '.join(map(str, valid))}")
-
-
-def for_task(
-    task: str, noise: float = 0.0, seed: int | None = None, version: int = 0
-) -> Callable[[ArrayLike], NDArray[np.float32]]:
-    """The scripted expert of a task, as a function ``obs -> action``.
-
-    Note:
-        The expert comes from the task's suite (:data:`FACTORIES`): Meta-World's scripted policy
-        (:class:`Expert`) or a PyBullet waypoint plan
-        (:class:`~r2wrap.tasks.pybullet.experts.WaypointExpert`). Each has a ``rng`` attribute, the
-        generator of its noise.
-
-    Example:
-        >>> from r2wrap.tasks import make_env
-        >>> env = make_env("metaworld/reach-v3", seed=0)
-        >>> expert = for_task("metaworld/reach-v3")
-        >>> obs, _ = env.reset()
-        >>> for step in range(150):
-        ...     obs, reward, terminated, truncated, info = env.step(expert(obs))
-        ...     if terminated or truncated:
-        ...         break
-        >>> terminated, reward
-        (True, 100.0)
-
-    Args:
-        task: a task name of :data:`r2wrap.tasks.TASKS`.
-        noise: standard deviation of Gaussian action noise (0: the scripted policy as is).
-        seed: seed of the noise.
-        version: 0 (the suite's expert) or one of the task's :data:`EXPERT_VERSIONS`.
-
-    Raises:
-        InvalidParameterError: an unknown task, a negative noise or a version the task does not have.
-        DependencyNotInstalled: the suite's simulator is not installed.
-    """
-    name = resolve_task(task)
-    _check_version(name, version)
-    module, _, attr = FACTORIES[name.split("/", 1)[0]].partition(":")
-    factory = getattr(importlib.import_module(module), attr)
-    extra = {"version": version} if version else {}
-    return factory(name, noise=noise, seed=seed, **extra)  # type: ignore[no-any-return]

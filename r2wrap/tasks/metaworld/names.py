@@ -1,68 +1,11 @@
-"""The task suites (names, Gymnasium ids, episode limits, entry points) and Meta-World's names.
-
-A suite is one family of tasks under one prefix (``metaworld/``, ``pybullet/``, ``robotics/``): a
-:class:`Suite` declares its task names with their time limits, the Gymnasium id prefix and the
-string entry point of its env class. :data:`r2wrap.tasks.registry.SUITES` lists the suites; nothing
-here imports a simulator.
-"""
+"""Meta-World's v3 task names and their time limits (no Meta-World import)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
-
 from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks._suite import unknown_task
 
-__all__ = ["EPISODE_LIMITS", "METAWORLD", "METAWORLD_V3", "Suite", "metaworld_name"]
-
-
-@dataclass(frozen=True)
-class Suite:
-    """One family of tasks: its prefix, task names, time limits and Gymnasium registration.
-
-    Note:
-        The env class named by ``entry_point`` is built as ``cls(task=<name>, **env_options)`` (the
-        name without the prefix) and must have ``seed_next_reset(seed)``, which seeds the task
-        without resetting (:func:`r2wrap.tasks.make_env` calls it), and no old-gym ``seed()``.
-        ``max_episode_steps`` is always an option (the Gymnasium ``TimeLimit``); the others are
-        ``env_options``.
-
-    Example:
-        >>> METAWORLD.tasks[:2], METAWORLD.gym_id("reach-v3"), METAWORLD.limits["reach-v3"]
-        (('metaworld/assembly-v3', 'metaworld/basketball-v3'), 'r2wrap/MetaWorld-reach-v3', 150)
-
-    Args:
-        prefix: the names' prefix without the slash (``"metaworld"``).
-        limits: task name (without the prefix) -> time limit in steps, in listing order.
-        gym_prefix: the Gymnasium id of a task is ``gym_prefix + name``.
-        entry_point: ``"module:Class"`` of the env (a string, so ``env.spec`` serializes).
-        env_options: the keyword options of :func:`~r2wrap.tasks.make_env` that go to the env class.
-        bare_names: whether a name without the prefix resolves to this suite (Meta-World's do).
-        requirement: the extra that installs the simulator (``pip install "r2wrap[<extra>]"``).
-    """
-
-    prefix: str
-    limits: Mapping[str, int]
-    gym_prefix: str
-    entry_point: str
-    env_options: tuple[str, ...]
-    bare_names: bool = False
-    requirement: str = ""
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        """The task names without the prefix, in listing order."""
-        return tuple(self.limits)
-
-    @property
-    def tasks(self) -> tuple[str, ...]:
-        """The full task names, ``"<prefix>/<name>"``."""
-        return tuple(f"{self.prefix}/{name}" for name in self.limits)
-
-    def gym_id(self, name: str) -> str:
-        """The Gymnasium id of the task ``name`` (without the prefix)."""
-        return f"{self.gym_prefix}{name}"
-
+__all__ = ["EPISODE_LIMITS", "METAWORLD_V3", "metaworld_name"]
 
 #: Meta-World 3.1.1's v3 task names (``metaworld.env_dict.ALL_V3_ENVIRONMENTS``; a test checks the two agree).
 METAWORLD_V3: tuple[str, ...] = (
@@ -140,27 +83,6 @@ EPISODE_LIMITS: dict[str, int] = {
 }
 
 
-#: The Meta-World v3 suite: ``metaworld/<task>`` (the bare Meta-World name works too).
-METAWORLD = Suite(
-    prefix="metaworld",
-    limits=EPISODE_LIMITS,
-    gym_prefix="r2wrap/MetaWorld-",
-    entry_point="r2wrap.tasks.metaworld_env:MetaWorldTask",
-    env_options=(
-        "num_goals",
-        "goal_seed",
-        "relative_features",
-        "render_mode",
-        "camera_name",
-        "camera_id",
-        "width",
-        "height",
-    ),
-    bare_names=True,
-    requirement="metaworld",
-)
-
-
 def metaworld_name(task: str) -> str:
     """The Meta-World name (``"reach-v3"``) of a Meta-World task name.
 
@@ -169,11 +91,14 @@ def metaworld_name(task: str) -> str:
         ('reach-v3', 'reach-v3')
 
     Raises:
-        InvalidParameterError: an unknown task, or one of another suite.
+        InvalidParameterError: an unknown task (close matches are listed first), or one of another suite.
     """
-    from r2wrap.tasks.registry import resolve_task  # the registry imports this module
-
-    name = resolve_task(task)
-    if not name.startswith("metaworld/"):
-        raise InvalidParameterError(f"{task!r} is not a Meta-World task; valid: {', '.join(METAWORLD.tasks)}")
-    return name.removeprefix("metaworld/")
+    text = str(task)
+    name = text.removeprefix("metaworld/")
+    if isinstance(task, str) and name in EPISODE_LIMITS:
+        return name
+    tasks = [f"metaworld/{name}" for name in METAWORLD_V3]
+    prefix = text.rpartition("/")[0]
+    if prefix and prefix != "metaworld":
+        raise InvalidParameterError(f"{task!r} is not a Meta-World task; valid: {', '.join(tasks)}")
+    raise unknown_task(task, tasks)

@@ -1,10 +1,10 @@
-"""The PyBullet suite's names and time limits (no PyBullet import)."""
+"""The PyBullet suite's task names and time limits (no PyBullet import)."""
 
 from __future__ import annotations
 
-from r2wrap.tasks.names import Suite
+from typing import Any
 
-__all__ = ["PYBULLET", "PYBULLET_LIMITS"]
+__all__ = ["PYBULLET_LIMITS"]
 
 #: Steps before the time limit truncates an episode: 100, as the paper's RLBench episodes. The
 #: scripted experts' longest successes over 100 seeds are 21, 23, 28 and 74 steps
@@ -16,12 +16,11 @@ PYBULLET_LIMITS: dict[str, int] = {
     "slide-block-v0": 100,
 }
 
-#: The PyBullet suite: the paper's four RLBench tasks on a Franka Panda, ``pybullet/<task>``.
-PYBULLET = Suite(
-    prefix="pybullet",
-    limits=PYBULLET_LIMITS,
-    gym_prefix="r2wrap/PyBullet-",
-    entry_point="r2wrap.tasks.pybullet.env:PyBulletTask",
-    env_options=("render_mode", "width", "height"),
-    requirement="pybullet",
-)
+
+def __getattr__(name: str) -> Any:
+    from r2wrap.tasks._deprecated import check_moved, moved
+
+    check_moved(__name__, name, ("PYBULLET",))
+    from r2wrap.tasks import pybullet  # the suite's entry is its package's
+
+    return moved(__name__, name, pybullet)

@@ -36,44 +36,19 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from r2wrap._deps import require
 from r2wrap.bound import validate_success_reward
-from r2wrap.errors import DependencyNotInstalled, InvalidParameterError
+from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.mujoco_copies import from_plain_state, plain_state
-from r2wrap.tasks.names import Suite
+from r2wrap.tasks.robotics.names import FETCH_TASKS
 
-__all__ = ["FETCH_TASKS", "ROBOTICS", "FetchTask"]
-
-#: The Fetch tasks (Gymnasium-Robotics 1.4.2 ids) and their time limits (Gymnasium-Robotics' own, 50 steps).
-FETCH_TASKS: dict[str, int] = {
-    "FetchReach-v4": 50,
-    "FetchPush-v4": 50,
-    "FetchSlide-v4": 50,
-    "FetchPickAndPlace-v4": 50,
-}
-
-#: The Gymnasium-Robotics suite: ``robotics/<Fetch task>``.
-ROBOTICS = Suite(
-    prefix="robotics",
-    limits=FETCH_TASKS,
-    gym_prefix="r2wrap/Robotics-",
-    entry_point="r2wrap.tasks.robotics:FetchTask",
-    # success_reward goes to both the env (compute_reward, for HER) and the R² wrapper (make_env
-    # hands an option to each side that names it).
-    env_options=("render_mode", "width", "height", "success_reward"),
-    requirement="robotics",
-)
+__all__ = ["FetchTask"]
 
 Obs = dict[str, NDArray[np.float64]]
 
 
 def _fetch_class(name: str) -> Any:
-    try:
-        import gymnasium_robotics
-    except ImportError as exc:
-        raise DependencyNotInstalled(
-            f'gymnasium_robotics is not installed; run `pip install "r2wrap[{ROBOTICS.requirement}]"`'
-        ) from exc
-    gym.register_envs(gymnasium_robotics)
+    gym.register_envs(require("gymnasium_robotics"))
     module, _, attr = str(gym.spec(name).entry_point).partition(":")
     return getattr(importlib.import_module(module), attr)
 
