@@ -262,7 +262,7 @@ if __name__ == "__main__":
     rb = buffer_class(args.buffer_size, envs.single_observation_space, act_space, device, n_envs=args.num_envs,
                       horizon=args.horizon, gamma=args.gamma, **mix)  # fmt: skip
     if demos is not None:
-        print(f"{rb.demo_size()} demonstration transitions written; bonus {rb.schedule.value:.2f}", flush=True)
+        print(f"{len(demos)} demonstration transitions written; bonus {rb.schedule.value:.2f}", flush=True)
 
     eval_seed = args.seed + 1_000_000 if args.eval_seed < 0 else args.eval_seed
     if args.curve_csv:
