@@ -8,7 +8,6 @@ learner: any SB3 off-policy algorithm takes it through ``replay_buffer_class=``.
 
 from __future__ import annotations
 
-import copy
 from typing import Any, ClassVar
 
 import numpy as np
@@ -19,7 +18,14 @@ from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
 from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
 from r2wrap.sb3.buffer import R2BufferMixin, R2NStepReplayBuffer, R2ReplayBuffer
-from r2wrap.sb3.success_store import SuccessRecorderMixin, SuccessShelf, used_rows, validate_success_store, write_shelf
+from r2wrap.sb3.success_store import (
+    SuccessRecorderMixin,
+    SuccessShelf,
+    grown_store,
+    used_rows,
+    validate_success_store,
+    write_shelf,
+)
 from r2wrap.transitions import Transitions
 
 __all__ = [
@@ -99,23 +105,6 @@ def _cat(online: Any, demo: Any) -> Any:
     if isinstance(online, tuple):
         return type(online)(*(_cat(a, b) for a, b in zip(online, demo, strict=True)))
     return th.cat([online, demo], dim=0)
-
-
-def _grown(store: ReplayBuffer, extra: int) -> ReplayBuffer:
-    """The store with ``extra`` more rows per env after the ones it holds, which keep their place.
-
-    Every per-row array (SB3's and a mixin's: shape ``(buffer_size, n_envs, ...)``) is extended;
-    everything else (the schedule, counters, spaces) is the store's own, shared.
-    """
-    size, used = store.buffer_size + extra, store.buffer_size if store.full else store.pos
-    grown = copy.copy(store)
-    for name, value in vars(store).items():
-        if isinstance(value, np.ndarray) and value.shape[:2] == (store.buffer_size, store.n_envs):
-            wider = np.zeros((size, *value.shape[1:]), dtype=value.dtype)
-            wider[: store.buffer_size] = value
-            setattr(grown, name, wider)
-    grown.buffer_size, grown.pos, grown.full = size, used, False
-    return grown
 
 
 class DemoMixMixin(SuccessRecorderMixin):
@@ -282,7 +271,7 @@ class DemoMixMixin(SuccessRecorderMixin):
             self._shelf_dirty = self.success_size() > 0
         free = 0 if store.full else store.buffer_size - store.pos
         if rows > free:
-            store = _grown(store, rows - free)
+            store = grown_store(store, rows - free)
             self.demo_buffer = store
         return store, t
 

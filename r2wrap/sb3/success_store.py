@@ -24,6 +24,7 @@ BC term) draw on the agent's successes too.
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,7 @@ __all__ = [
     "SuccessRecorderMixin",
     "SuccessShelf",
     "env_actions",
+    "grown_store",
     "used_rows",
     "validate_success_store",
     "write_shelf",
@@ -235,6 +237,23 @@ class SuccessShelf:
         self.episodes = []
 
 
+def grown_store(store: ReplayBuffer, extra: int) -> ReplayBuffer:
+    """The store with ``extra`` more rows per env after the ones it holds, which keep their place.
+
+    Every per-row array (SB3's and a mixin's: shape ``(buffer_size, n_envs, ...)``) is extended;
+    everything else (the schedule, counters, spaces) is the store's own, shared.
+    """
+    size, used = store.buffer_size + extra, store.buffer_size if store.full else store.pos
+    grown = copy.copy(store)
+    for name, value in vars(store).items():
+        if isinstance(value, np.ndarray) and value.shape[:2] == (store.buffer_size, store.n_envs):
+            wider = np.zeros((size, *value.shape[1:]), dtype=value.dtype)
+            wider[: store.buffer_size] = value
+            setattr(grown, name, wider)
+    grown.buffer_size, grown.pos, grown.full = size, used, False
+    return grown
+
+
 def write_shelf(store: ReplayBuffer, demo_rows: int, shelf: SuccessShelf, options: dict[str, Any]) -> ReplayBuffer:
     """``store`` with the shelf's episodes in the rows after its first ``demo_rows`` (the demonstrations).
 
@@ -248,13 +267,12 @@ def write_shelf(store: ReplayBuffer, demo_rows: int, shelf: SuccessShelf, option
     Returns:
         The store written into (a grown copy when it had to grow).
     """
-    from r2wrap.sb3.demo_mix import _grown
     from r2wrap.sb3.demos import add_demonstrations
 
     need = demo_rows + -(-shelf.cap // store.n_envs)
     store.pos, store.full = demo_rows, False  # the rows after the demos are the shelf's
     if store.buffer_size < need:
-        store = _grown(store, need - store.buffer_size)
+        store = grown_store(store, need - store.buffer_size)
     if hasattr(store, "bonus_mask"):  # rows past the shelf keep no bonus mark (the R² store rewrites marked rows)
         store.bonus_mask[demo_rows:] = False
     t = shelf.transitions()
