@@ -3,7 +3,7 @@
 # Table 1 grid's evaluation and the paper's settings. 25k steps, not the 100k of those papers: a
 # 100k-step STIR² run took 31 minutes beside a second run, so the grid's 120 core rows would take
 # about 30 hours on 2 cores; the -100k rows run one pair longer. The datasets are built, not
-# shipped: bash benchmarks/hard_task_datasets.sh.
+# shipped: bash datasets/hard_task_datasets.sh.
 #   -rel  the goal-relative features     -ln  a LayerNorm critic     -cqlW  cql_weight W
 #   -bcN  STIR²'s lambda_bc N (its default 2)     -bc20k  ibrl's bc_updates 20000
 #   r2wrap bench run benchmarks/few_demo.yaml --out runs/table1 --csv benchmarks/results/table1/results.csv

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 12, section 3: the harder few-demo tasks of IBRL / MoDem (Meta-World assembly, box-close,
+# The harder few-demo tasks of IBRL / MoDem (Meta-World assembly, box-close,
 # coffee-push, stick-pull). Builds 100-episode expert datasets (Meta-World's scripted policies, seed 0,
 # successful episodes kept) and records each expert's success rate, measured over the episodes the build
 # played (`expert success rate S (kept/played)` in the output). The datasets are not shipped (about
