@@ -33,7 +33,7 @@ class Suite:
         name without the prefix) and must have ``seed_next_reset(seed)``, which seeds the task
         without resetting (:func:`r2wrap.tasks.make_env` calls it), and no old-gym ``seed()``.
         ``max_episode_steps`` is always an option (the Gymnasium ``TimeLimit``); the others are
-        ``env_options``. :func:`r2wrap.tasks.for_task` builds the suite's ``expert``.
+        ``env_options``. ``r2wrap.tasks.for_task`` builds the suite's ``expert``.
 
     Example:
         >>> from r2wrap.tasks import METAWORLD

@@ -206,11 +206,11 @@ def for_task(
     """The scripted expert of a task, as a function ``obs -> action``.
 
     Note:
-        The expert is the ``expert`` of the task's suite (:func:`suite_of`): Meta-World's scripted
-        policy (:class:`~r2wrap.tasks.metaworld.experts.Expert`), a PyBullet waypoint plan
-        (:class:`~r2wrap.tasks.pybullet.experts.WaypointExpert`) or a Fetch one
-        (:class:`~r2wrap.tasks.robotics.experts.FetchExpert`). Each has a ``rng`` attribute, the
-        generator of its noise.
+        The expert is the ``expert`` of the task's suite (:func:`~r2wrap.tasks.suite_of`):
+        Meta-World's scripted policy (``r2wrap.tasks.metaworld.experts.Expert``), a PyBullet
+        waypoint plan (``r2wrap.tasks.pybullet.experts.WaypointExpert``) or a Fetch one
+        (``r2wrap.tasks.robotics.experts.FetchExpert``). Each has a ``rng`` attribute, the generator
+        of its noise.
 
     Example:
         >>> env = make_env("metaworld/reach-v3", seed=0)
@@ -224,10 +224,10 @@ def for_task(
         (True, 100.0)
 
     Args:
-        task: a task name of :data:`TASKS`.
+        task: a task name of :data:`~r2wrap.tasks.TASKS`.
         noise: standard deviation of Gaussian action noise (0: the scripted policy as is).
         seed: seed of the noise.
-        version: 0 (the suite's expert) or one of the task's :data:`EXPERT_VERSIONS`.
+        version: 0 (the suite's expert) or one of the task's ``EXPERT_VERSIONS``.
 
     Raises:
         InvalidParameterError: an unknown task, a negative noise, a version the task does not have,

@@ -73,7 +73,7 @@ class Expert:
         task: a task name (``"metaworld/reach-v3"``).
         noise: standard deviation of the Gaussian noise added to each action dim (≥ 0).
         seed: seed of the noise (None: fresh entropy).
-        version: 0, Meta-World's scripted policy; a version of :data:`POLICY_VERSIONS` (reach-v3's 1:
+        version: 0, Meta-World's scripted policy; a version of ``POLICY_VERSIONS`` (reach-v3's 1:
             :class:`FingersReachPolicy`).
 
     Raises:
