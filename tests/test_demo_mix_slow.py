@@ -20,13 +20,13 @@ from r2wrap.training.evaluation import evaluate_success
 
 @pytest.mark.slow
 def test_td3_with_the_demo_mix_learns_button_press() -> None:
-    """Measured 2026-12-15 (examples/td3_demo_mix.py, seed 0): 0.00 / 0.08 / 1.00 at 2k / 4k / 6k steps,
-    about 90 s on the shared 2 cores; with demo_fraction=0 the same run ends at 0.60."""
+    """Measured at commit 47f2bbb (examples/td3_demo_mix.py, seed 0): 0.00 / 0.08 / 1.00 at 2k / 4k / 6k
+    steps, about 90 s on one core of a 2-core x86 CPU; with demo_fraction=0 the same run ends at 0.60."""
     import torch
 
     warnings.filterwarnings("ignore")
     threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # as r2wrap train and the benchmark: many times faster on the shared cores
+    torch.set_num_threads(1)  # as r2wrap train and the example: small nets train fastest on one thread
     try:
         rate = _train_and_evaluate()
     finally:

@@ -18,7 +18,7 @@ pytest.importorskip("metaworld")
 STRICT = ["-W", "error::r2wrap.errors.UndiscountedBoundWarning"]
 
 
-@pytest.mark.parametrize("script", ["sac_r2.py", "td3_r2.py", "custom_loop_r2.py"])
+@pytest.mark.parametrize("script", ["sac_r2.py", "td3_r2.py", "td3_demo_mix.py", "custom_loop_r2.py"])
 def test_example_runs_on_a_tiny_budget(script: str) -> None:
     out = subprocess.run(
         [sys.executable, *STRICT, str(EXAMPLES / script), "--steps", "300", "--eval-episodes", "1"],
