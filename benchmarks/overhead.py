@@ -1,11 +1,11 @@
 """Overhead of R² against the plain baseline, as ratios measured in one run.
 
 Run: ``.venv/bin/python benchmarks/overhead.py`` (or ``make bench``); about 7 minutes on 2 idle
-cores, much longer on a busy machine. Each round prints a progress line to stderr (the measure, the
+cores, much longer when other processes share them. Each round prints a progress line to stderr (the measure, the
 round, the time so far). Writes ``benchmarks/results/overhead.json`` and prints a Markdown table.
 
 Each comparison alternates the two variants over several rounds and reports the median ratio, so
-drift of the machine's speed hits both sides alike. Targets (issue 2): wrapper step ≤ 1.03× a
+drift of the machine's speed hits both sides alike. Targets: wrapper step ≤ 1.03× a
 Meta-World step, ``R2ReplayBuffer.sample`` ≤ 1.15× SB3's ``ReplayBuffer.sample`` at batch 256,
 SAC with R² ≥ 0.97× plain SAC steps/s.
 """

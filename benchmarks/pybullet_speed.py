@@ -6,10 +6,10 @@
 Every env is ``r2wrap.make_env(task, seed=0)`` (R² form, its time limit), stepped with the same
 seeded random actions and reset whenever an episode ends, so a step's cost includes its share of
 the resets. A PyBullet step is 10 physics steps of 1/240 s plus one IK solve; a Meta-World step is
-MuJoCo's 5 substeps. The envs take turns round by round, so a load change on a shared machine hits
-all of them alike. The figure is CPU time of this process (``time.process_time``, the fairer one on
-a busy machine); wall-clock rates are printed beside it. Prints a Markdown table: the median over
-rounds of steps/s and the cost of a step relative to Meta-World's.
+MuJoCo's 5 substeps. The envs take turns round by round, so a change in the load hits all of them
+alike. The figure is CPU time of this process (``time.process_time``, the fairer one when other
+processes share the cores); wall-clock rates are printed beside it. Prints a Markdown table: the
+median over rounds of steps/s and the cost of a step relative to Meta-World's.
 """
 
 from __future__ import annotations

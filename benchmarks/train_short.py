@@ -1,11 +1,11 @@
 """Wall time and final success rate of short ``r2wrap train`` runs, one after another.
 
-    .venv/bin/python benchmarks/train_short.py                       # the README's run: r2 and sac
-    .venv/bin/python benchmarks/train_short.py --methods r2 --steps 4000 --task metaworld/button-press-v3
+    .venv/bin/python benchmarks/train_short.py                       # r2 and sac, button-press-v3, 4000 steps
+    .venv/bin/python benchmarks/train_short.py --methods r2 --steps 15000 --recipe best   # the README's run
 
 Each run is a separate ``r2wrap train`` process (so the figure includes start-up and dataset
-loading), with ``--recipe paper`` (the authors' settings, as the README's figures ran; ``--recipe
-best`` for r2wrap train's default), 50 eval episodes every 2500 steps and at the end.
+loading), with ``--recipe paper`` (the authors' settings; ``--recipe best`` is r2wrap train's
+default), 50 eval episodes every 2500 steps and at the end.
 """
 
 from __future__ import annotations
