@@ -17,6 +17,7 @@ r2wrap documents each object once, under the public name a user imports (``r2wra
 
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 import pkgutil
@@ -80,19 +81,33 @@ def _candidates(target: str, node: nodes.Element) -> list[str]:
     return [n for n in names if n.startswith(PACKAGE)]
 
 
-def _submodule_attr(module: str, name: str) -> tuple[bool, Any]:
-    """Find ``name`` (no dots) in ``module`` or any of its submodules (a helper cited by its short name)."""
-    found, mod = import_object(module)
-    if not found or not hasattr(mod, "__path__"):
-        return False, None
-    for info in pkgutil.walk_packages(mod.__path__, prefix=f"{module}."):
+@functools.cache
+def _modules(root: str) -> list[Any]:
+    """``root`` and every module under it that imports (an optional extra may be missing)."""
+    found, mod = import_object(root)
+    if not found:
+        return []
+    out = [mod]
+    for info in pkgutil.walk_packages(getattr(mod, "__path__", []), prefix=f"{root}."):
         try:
-            sub = importlib.import_module(info.name)
+            out.append(importlib.import_module(info.name))
         except Exception:
             continue
-        if hasattr(sub, name):
-            return True, getattr(sub, name)
-    return False, None
+    return out
+
+
+def _short_name(name: str, module: str) -> list[Any]:
+    """Objects called ``name`` (no dots): in ``module``'s package first, then anywhere in r2wrap.
+
+    A docstring cites a helper of its own module by its short name, and the page that shows it
+    documents it under the package that re-exports it, so the defining module is not known here.
+    """
+    package = module if hasattr(import_object(module)[1], "__path__") else module.rpartition(".")[0]
+    for root in (package, PACKAGE):
+        objects = [getattr(m, name) for m in _modules(root) if hasattr(m, name)]
+        if objects:
+            return objects
+    return []
 
 
 def resolve_missing(app: Sphinx, env: Any, node: nodes.Element, contnode: nodes.Element) -> nodes.Element | None:
@@ -102,18 +117,20 @@ def resolve_missing(app: Sphinx, env: Any, node: nodes.Element, contnode: nodes.
     target = node.get("reftarget", "")
     documented = _documented(app)
     py_objects = env.get_domain("py").objects
-    exists = False
+    objects: list[Any] = []
     for path in _candidates(target, node):
         found, obj = import_object(path)
-        if not found and "." not in target.lstrip(".~") and node.get("py:module"):
-            found, obj = _submodule_attr(node["py:module"], target.lstrip(".~"))
-        if not found:
-            continue
-        exists = True
+        if found:
+            objects.append(obj)
+    short = target.lstrip(".~")
+    if not objects and "." not in short:
+        objects = _short_name(short, node.get("py:module") or PACKAGE)
+    for obj in objects:
         name = documented.get(id(_unwrap(obj)))
         if name is not None:
             entry = py_objects[name]
             return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, name)
+    exists = bool(objects)
     if exists:
         return contnode  # an r2wrap object without an API entry of its own: plain code, no link
     return None
