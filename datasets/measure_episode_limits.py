@@ -1,6 +1,6 @@
 """Measure how long each Meta-World v3 scripted expert needs, to choose the episode limits.
 
-Runs ``r2wrap.experts.for_task(task)`` (no noise) on ``MetaWorldTask`` without a time limit, up to
+Runs ``r2wrap.tasks.for_task(task)`` (no noise) on ``MetaWorldTask`` without a time limit, up to
 Meta-World's own 500 steps, for ``--episodes`` episodes a task from ``--seed``, and prints, per task,
 the success rate within 500 steps, the mean and longest successful length, and the limit the rule of
 ``r2wrap.tasks.names.EPISODE_LIMITS`` gives: 150, or 1.25x the longest success rounded up to 50 when
@@ -19,9 +19,8 @@ import warnings
 
 import numpy as np
 
-from r2wrap.experts import for_task
-from r2wrap.tasks import TASKS
-from r2wrap.tasks.metaworld_env import MetaWorldTask
+from r2wrap.tasks import TASKS, for_task
+from r2wrap.tasks.metaworld.env import MetaWorldTask
 
 
 def limit_rule(longest: int | None) -> int:

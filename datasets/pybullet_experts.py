@@ -4,7 +4,7 @@
     .venv/bin/python datasets/pybullet_experts.py --episodes 20 pybullet/flip-switch-v0
 
 Each episode is ``make_env(task)`` (R² form, the task's time limit) reset with seed ``i`` and run
-with ``r2wrap.experts.for_task(task)`` (no noise) until it ends. Prints one line per task: successes,
+with ``r2wrap.tasks.for_task(task)`` (no noise) until it ends. Prints one line per task: successes,
 the rate, the mean/longest successful length and the time limit, and the seeds that failed.
 """
 
@@ -15,8 +15,7 @@ import sys
 
 import numpy as np
 
-from r2wrap.experts import for_task
-from r2wrap.tasks import PYBULLET, episode_limit, make_env
+from r2wrap.tasks import PYBULLET, episode_limit, for_task, make_env
 
 
 def run(task: str, episodes: int, noise: float) -> tuple[int, list[int], list[int]]:

@@ -4,7 +4,7 @@
     .venv/bin/python datasets/robotics_experts.py --episodes 20 --tasks robotics/FetchPush-v4
     .venv/bin/python datasets/robotics_experts.py --write         # and rewrite the committed JSON
 
-Each episode is ``make_env(task)`` reset with ``seed=i`` and run with ``r2wrap.experts.for_task(task)``
+Each episode is ``make_env(task)`` reset with ``seed=i`` and run with ``r2wrap.tasks.for_task(task)``
 (no action noise) until it ends: a success ends it (terminated, reward R), the 50-step limit
 truncates it. Prints a Markdown table (success rate with a 95 % Wilson interval, mean length of the
 successful episodes, env steps per second); ``--write`` also writes it as JSON to the committed
@@ -22,8 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from r2wrap.experts import for_task
-from r2wrap.tasks import make_env
+from r2wrap.tasks import for_task, make_env
 from r2wrap.tasks.robotics import ROBOTICS
 from r2wrap.training.envs import import_suite_quietly
 

@@ -161,7 +161,8 @@ def test_assert_relabelled_catches_a_bonus_on_an_abandoned_episode() -> None:
     obs = np.array([[0, 0, 0], [0, 0, 1], [0, 1, 0], [0, 1, 1], [0, 1, 2], [0, 1, 3]])
     good = {"observations": obs, "rewards": np.array([0, 0, 10, 10, 10, 100.0])}
     assert assert_relabelled(good, env=env, horizon=5, bonus=10.0).abandoned == 1
-    joined = {"observations": obs, "rewards": np.array([10, 10, 10, 10, 10, 100.0])}  # the abandoned episode joined to the next
+    # the abandoned episode read as part of the next one
+    joined = {"observations": obs, "rewards": np.array([10, 10, 10, 10, 10, 100.0])}
     with pytest.raises(AssertionError, match=r"abandoned"):
         assert_relabelled(joined, env=env, horizon=5, bonus=10.0)
 

@@ -1,4 +1,4 @@
-"""studies/few-demo-values/few_demo_values.py: the critics' value of the actor's actions beside the labels' own value."""
+"""studies/few-demo-values/few_demo_values.py: the critics' value of the actor's actions beside the labels'."""
 
 from __future__ import annotations
 

@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from r2wrap.experts import for_task
-from r2wrap.tasks import PYBULLET, make_env
+from r2wrap.tasks import PYBULLET, for_task, make_env
 
 OUT = Path(__file__).resolve().parents[1] / "images"
 

@@ -17,8 +17,8 @@ are in ``<run>/tensorboard/``, not committed), this prints:
   (for every learner; "–" without a ``model.zip``). Meta-World's actions are in [-1, 1]⁴, so 0 is the demos'
   own action and 4 the farthest.
 
-    python studies/few-demo-values/few_demo_values.py runs/table1/*/r2-rel-ln-*demos-seed? runs/table1/*/rlpd-rel-*demos-seed? \\
-        --out studies/few-demo-values/few-demo-values.md
+    python studies/few-demo-values/few_demo_values.py runs/table1/*/r2-rel-ln-*demos-seed? \\
+        runs/table1/*/rlpd-rel-*demos-seed? --out studies/few-demo-values/few-demo-values.md
 """
 
 from __future__ import annotations
