@@ -12,7 +12,8 @@ r2wrap documents each object once, under the public name a user imports (``r2wra
 - gives a module-level constant documented by ``autodata`` under its public name the ``#:``
   comment written beside its definition in the defining module;
 - reads the first line of an attribute's or property's docstring as text, not as
-  ``type: description``.
+  ``type: description``, and a field that reads ``L.`` as text, not as a list;
+- shows a private base class (``_LearnStart``) as the public class it derives from.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import functools
 import importlib
 import inspect
 import pkgutil
+import re
 from typing import Any
 
 from docutils import nodes
@@ -186,9 +188,37 @@ def _attribute_docstring(self: GoogleDocstring) -> list[str]:
     return self._format_field("", "", type(self)(lines, self._config).lines())
 
 
+# After Napoleon, whose ":param horizon:" is followed by the indented line "L.": docutils would
+# read that lone "L." as an enumerated list.
+_FIELD = re.compile(r"^\s*:[^:]+:\s*$")
+_LETTER_ITEM = re.compile(r"^(\s*)([A-Za-z])\.(\s|$)")
+
+
+def escape_letter_items(app: Sphinx, what: str, name: str, obj: Any, options: Any, lines: list[str]) -> None:
+    """``autodoc-process-docstring``: a field whose text starts with one letter and a period is text, not a list."""
+    for i in range(1, len(lines)):
+        if _FIELD.match(lines[i - 1]):
+            lines[i] = _LETTER_ITEM.sub(r"\1\2\\.\3", lines[i])
+
+
+def public_bases(app: Sphinx, name: str, obj: Any, options: Any, bases: list[type]) -> None:
+    """``autodoc-process-bases``: a private base class (``_LearnStart``) shows as its own public bases."""
+    out: list[type] = []
+    for base in bases:
+        while base.__name__.startswith("_") and base.__bases__ and base.__bases__ != (object,):
+            if len(base.__bases__) > 1:
+                break
+            base = base.__bases__[0]
+        if base not in out:
+            out.append(base)
+    bases[:] = out
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
     GoogleDocstring._parse_attribute_docstring = _attribute_docstring  # type: ignore[method-assign]
     app.connect("missing-reference", resolve_missing, priority=900)
     # before napoleon (priority 500), so the comment is read as a Google-style docstring too
     app.connect("autodoc-process-docstring", fill_data_docs, priority=100)
+    app.connect("autodoc-process-docstring", escape_letter_items, priority=600)
+    app.connect("autodoc-process-bases", public_bases)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
