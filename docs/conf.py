@@ -37,7 +37,7 @@ extensions = [
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
-exclude_patterns = ["_build", "_scripts", "INTERFACES.md", "TORCHRL.md", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "_scripts", "TORCHRL.md", "Thumbs.db", ".DS_Store"]
 templates_path = ["_templates"]
 
 # --- MyST -----------------------------------------------------------------------------------

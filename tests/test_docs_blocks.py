@@ -34,9 +34,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-# Working notes beside the site, not pages of it (TORCHRL.md is: guides/torchrl.md includes it).
-NOT_PAGES = {"INTERFACES.md"}
-PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts and p.name not in NOT_PAGES)
+# Every Markdown file of docs/ is a page (TORCHRL.md too: guides/torchrl.md includes it).
+PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)
 SHELLS = {"bash", "sh", "shell", "console"}
 FENCE = re.compile(r"^(?P<fence>`{3,})(?P<info>[^`]*)$")
 ANNOTATION = re.compile(r"^<!--\s*docs-test:\s*(?P<what>.*?)\s*-->$")
