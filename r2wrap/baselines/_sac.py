@@ -10,6 +10,7 @@ included) is a set of hook implementations on this one ``train``.
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from typing import Any, ClassVar, NamedTuple
 
@@ -17,13 +18,16 @@ import numpy as np
 import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.sac.policies import Actor
+from torch.distributions import Distribution, Normal
 from torch.nn import functional as F
 
 from r2wrap.transitions import Transitions
 
-__all__ = ["Batch", "HookedSAC", "soft_td_target"]
+__all__ = ["Batch", "HookedSAC", "sample_actions", "soft_td_target"]
 
 
 class Batch(NamedTuple):
@@ -95,6 +99,78 @@ def soft_td_target(
     return rewards + (1 - dones) * discounts * (next_q - ent_coef * next_log_prob)
 
 
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+
+
+def _restated(actor: Any) -> bool:
+    """Whether ``actor.action_log_prob`` is SB3's squashed-Gaussian sampling, which :func:`sample_actions` restates."""
+    return (
+        type(actor).action_log_prob is Actor.action_log_prob
+        and not actor.use_sde
+        and type(actor.action_dist) is SquashedDiagGaussianDistribution
+    )
+
+
+def _squashed_samples(
+    mean: th.Tensor, log_std: th.Tensor, epsilon: float, sizes: list[int] | None = None
+) -> tuple[th.Tensor, th.Tensor]:
+    """SB3's ``SquashedDiagGaussianDistribution.log_prob_from_params`` without the distribution objects.
+
+    The operations of SB3 2.9.2 (``proba_distribution``, ``sample``, ``log_prob``) and of torch's
+    ``Normal`` (``rsample``, ``log_prob``), one for one, so the values and gradients are the same
+    bit for bit; building the two distribution objects is a third of the cost of a sample on a
+    small network. With ``sizes`` the rows are that many groups whose noise is drawn one group
+    after another, as separate calls would draw it.
+    """
+    std = th.ones_like(mean) * log_std.exp()
+    if Distribution._validate_args and not bool(((mean == mean) & (std > 0)).all()):
+        Normal(mean, std, validate_args=True)  # torch's own error for the invalid parameters
+    if sizes is None:
+        eps = th.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_()
+    else:  # one draw per group, in order: what torch's generator gives separate samples
+        eps = th.cat([th.empty((n, *mean.shape[1:]), dtype=mean.dtype, device=mean.device).normal_() for n in sizes])
+    gaussian = mean + eps * std
+    actions = th.tanh(gaussian)
+    log_prob = (-((gaussian - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI).sum(dim=1)
+    log_prob -= th.sum(th.log(1 - actions**2 + epsilon), dim=1)
+    return actions, log_prob
+
+
+def sample_actions(actor: Any, observations: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+    """``actor.action_log_prob(observations)``: ``ã ~ π(·|s)`` and ``log π(ã|s)``, the same values, faster.
+
+    Note:
+        For SB3's SAC actor (squashed Gaussian, no gSDE) the sampling is restated without the
+        distribution objects (:func:`_squashed_samples`); any other actor's own method is called.
+
+    Example:
+        >>> from r2wrap.testing.envs import TaggedEnv
+        >>> actor = SAC("MlpPolicy", TaggedEnv(), policy_kwargs=dict(net_arch=[8]), seed=0).actor
+        >>> obs = th.rand(4, 3)
+        >>> _ = th.manual_seed(1); a, lp = actor.action_log_prob(obs)
+        >>> _ = th.manual_seed(1); b, lq = sample_actions(actor, obs)
+        >>> th.equal(a, b) and th.equal(lp, lq)
+        True
+    """
+    if not _restated(actor):
+        return actor.action_log_prob(observations)  # type: ignore[no-any-return]
+    mean, log_std, _ = actor.get_action_dist_params(observations)
+    return _squashed_samples(mean, log_std, actor.action_dist.epsilon)
+
+
+class _TargetValues(NamedTuple):
+    """Soft values V̄(s) and values Q̄(s, a) computed together for one critic update, by tensor identity."""
+
+    states: list[tuple[th.Tensor, th.Tensor]]
+    pairs: list[tuple[th.Tensor, th.Tensor, th.Tensor]]
+
+    def value(self, observations: th.Tensor) -> th.Tensor | None:
+        return next((v for s, v in self.states if s is observations), None)
+
+    def q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor | None:
+        return next((q for s, a, q in self.pairs if s is observations and a is actions), None)
+
+
 class HookedSAC(SAC):
     """SB3's SAC with its update split into hooks, and demonstrations written to its buffer.
 
@@ -125,6 +201,8 @@ class HookedSAC(SAC):
 
     demo_relabel: ClassVar[bool] = False
     cql_weight: float = 0.0
+    _target_values: _TargetValues | None = None
+    _policy_params: tuple[th.Tensor, th.Tensor, th.Tensor] | None = None
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -152,9 +230,31 @@ class HookedSAC(SAC):
 
     def _soft_value(self, observations: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
         """``min_j Q̄_j(s, ã) − α log π(ã|s)`` with one ``ã ~ π(·|s)``: SAC's soft value of ``s``."""
-        actions, log_prob = self.actor.action_log_prob(observations)
+        ready = self._target_values.value(observations) if self._target_values is not None else None
+        if ready is not None:
+            return ready
+        actions, log_prob = sample_actions(self.actor, observations)
         q = th.cat(self.critic_target(observations, actions), dim=1)
         return th.min(q, dim=1, keepdim=True)[0] - ent_coef * log_prob.reshape(-1, 1)
+
+    def _target_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """``min_j Q̄_j(s, a)``: the target critics' (B, 1) value of the given actions."""
+        ready = self._target_values.q(observations, actions) if self._target_values is not None else None
+        if ready is not None:
+            return ready
+        return th.min(th.cat(self.critic_target(observations, actions), dim=1), dim=1, keepdim=True)[0]
+
+    def _target_states(self, batch: Batch) -> list[th.Tensor]:
+        """The states whose :meth:`_soft_value` the 1-step target reads, in the order it reads them."""
+        return [batch.next_observations]
+
+    def _loss_states(self, batch: Batch) -> list[th.Tensor]:
+        """The states whose :meth:`_soft_value` the extra critic losses read, in their order (none here)."""
+        return []
+
+    def _target_pairs(self, batch: Batch) -> list[tuple[th.Tensor, th.Tensor]]:
+        """The (state, action) pairs whose :meth:`_target_q` the target reads (none here; SAIL's stored action)."""
+        return []
 
     def _critic_target(self, batch: Batch, ent_coef: th.Tensor) -> th.Tensor:
         discounts = batch.discounts if batch.discounts is not None else self.gamma
@@ -211,16 +311,70 @@ class HookedSAC(SAC):
         """``ã ~ π(·|s)`` on the batch's states and its (B, 1) log-probability, for the actor and α losses."""
         if self.use_sde:  # `log_std` may have changed since the last update: new noise, as SB3
             self.actor.reset_noise()
-        actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
+        if not _restated(self.actor):
+            actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
+            return actions_pi, log_prob.reshape(-1, 1)
+        mean, log_std, _ = self.actor.get_action_dist_params(batch.observations)
+        # kept for the critic's targets of this update (SAIL's V̄(s) reads π at the same states)
+        self._policy_params = (batch.observations, mean.detach(), log_std.detach())
+        actions_pi, log_prob = _squashed_samples(mean, log_std, self.actor.action_dist.epsilon)
         return actions_pi, log_prob.reshape(-1, 1)
 
+    def _prepare_targets(self, batch: Batch, ent_coef: th.Tensor) -> _TargetValues | None:
+        """Every V̄ and Q̄ the critic's targets read this update, computed together (or None).
+
+        Note:
+            The states of :meth:`_target_states` and :meth:`_loss_states` (in that order: the order
+            in which the hooks would sample them, so each gets the noise it would have drawn) and the
+            pairs of :meth:`_target_pairs` go through the actor and the target critics as one batch:
+            the same values row for row, with one forward pass instead of one per term (STIR² has
+            four). π's parameters at the batch's own states come from :meth:`_policy_sample` when
+            it has just computed them. Only with SB3's actor and this class's :meth:`_soft_value`,
+            tensor observations and at least two terms.
+        """
+        states = [*self._target_states(batch), *self._loss_states(batch)]
+        pairs = self._target_pairs(batch)
+        if (
+            len(states) + len(pairs) < 2
+            or len({id(s) for s in states}) < len(states)  # one tensor twice: two samples, not one value
+            or type(self)._soft_value is not HookedSAC._soft_value
+            or not _restated(self.actor)
+            or not all(isinstance(t, th.Tensor) for t in [*states, *(x for pair in pairs for x in pair)])
+        ):
+            return None
+        known = self._policy_params
+        todo = [s for s in states if known is None or s is not known[0]]
+        parts: Any = iter(())
+        if todo:
+            sizes_todo = [len(s) for s in todo]
+            mean_new, log_std_new, _ = self.actor.get_action_dist_params(th.cat(todo))
+            parts = iter(zip(mean_new.split(sizes_todo), log_std_new.split(sizes_todo), strict=True))
+        params = [(known[1], known[2]) if known is not None and s is known[0] else next(parts) for s in states]
+        sizes = [len(s) for s in states]
+        actions, log_prob = _squashed_samples(
+            th.cat([m for m, _ in params]), th.cat([ls for _, ls in params]), self.actor.action_dist.epsilon, sizes
+        )
+        obs = th.cat([*states, *(o for o, _ in pairs)])
+        acts = th.cat([actions, *(a for _, a in pairs)])
+        q = th.min(th.cat(self.critic_target(obs, acts), dim=1), dim=1, keepdim=True)[0]
+        n = sum(sizes)
+        values = q[:n] - ent_coef * log_prob.reshape(-1, 1)
+        return _TargetValues(
+            list(zip(states, values.split(sizes), strict=True)),
+            [(o, a, v) for (o, a), v in zip(pairs, q[n:].split([len(o) for o, _ in pairs]), strict=True)],
+        )
+
     def _critic_step(self, batch: Batch, ent_coef: th.Tensor) -> None:
-        with th.no_grad():
-            target = self._critic_target(batch, ent_coef)
-        current_q = self.critic(batch.observations, batch.actions)
-        loss = 0.5 * sum(F.mse_loss(q, target) for q in current_q)
-        self._log("critic_td1_loss", loss.item())  # type: ignore[union-attr]
-        extras = self._extra_critic_losses(batch, current_q, ent_coef)
+        try:
+            with th.no_grad():
+                self._target_values = self._prepare_targets(batch, ent_coef)
+                target = self._critic_target(batch, ent_coef)
+            current_q = self.critic(batch.observations, batch.actions)
+            loss = 0.5 * sum(F.mse_loss(q, target) for q in current_q)
+            self._log("critic_td1_loss", loss.item())  # type: ignore[union-attr]
+            extras = self._extra_critic_losses(batch, current_q, ent_coef)
+        finally:
+            self._target_values = self._policy_params = None
         if self.cql_weight > 0:
             extras = {**extras, "cql_loss": self.cql_weight * self._cql_gap(batch, current_q)}
         for name, extra in extras.items():
@@ -234,7 +388,7 @@ class HookedSAC(SAC):
     def _cql_gap(self, batch: Batch, current_q: tuple[th.Tensor, ...]) -> th.Tensor:
         """``mean_j [Q_j(s, ã) − Q_j(s, a)]``, ``ã ~ π(·|s)`` (no gradient to the actor)."""
         with th.no_grad():
-            actions, _ = self.actor.action_log_prob(batch.observations)
+            actions, _ = sample_actions(self.actor, batch.observations)
         q_pi = self.critic(batch.observations, actions)
         gap = sum((qp - q).mean() for qp, q in zip(q_pi, current_q, strict=True)) / len(current_q)
         self._log("cql_gap", gap.item())  # type: ignore[union-attr]
@@ -317,7 +471,7 @@ class HookedSAC(SAC):
             self.logger.record(f"train/{key}", np.mean(values))
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_logs"]
+        return [*super()._excluded_save_params(), "_logs", "_target_values", "_policy_params"]
 
 
 def _critic_own_parameters(critic: Any) -> list[th.Tensor]:

@@ -69,6 +69,12 @@ class SACfD(HookedSAC):
         discounts = ns.discounts if ns.discounts is not None else self.gamma
         return ns.rewards + (1 - ns.dones) * discounts * self._soft_value(ns.next_observations, ent_coef)
 
+    def _loss_states(self, batch: Batch) -> list[th.Tensor]:
+        states = super()._loss_states(batch)
+        if self.lambda_n == 0 or batch.nstep is None:
+            return states
+        return [*states, batch.nstep.next_observations]  # V̄(s_m), the n-step bootstrap
+
     def _extra_critic_losses(
         self, batch: Batch, current_q: tuple[th.Tensor, ...], ent_coef: th.Tensor
     ) -> dict[str, th.Tensor]:

@@ -21,7 +21,7 @@ from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._sac import Batch, HookedSAC
+from r2wrap.baselines._sac import Batch, HookedSAC, sample_actions
 from r2wrap.baselines.bc import bc_loss
 from r2wrap.baselines.rlpd import LayerNormSACPolicy
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
@@ -326,7 +326,7 @@ class IBRL(HookedSAC):
     def _critic_target(self, batch: Batch, ent_coef: th.Tensor) -> th.Tensor:
         discounts = batch.discounts if batch.discounts is not None else self.gamma
         next_obs = batch.next_observations
-        a_rl, log_prob = self.actor.action_log_prob(next_obs)
+        a_rl, log_prob = sample_actions(self.actor, next_obs)
         q_rl = th.min(th.cat(self.critic_target(next_obs, a_rl), dim=1), dim=1, keepdim=True)[0]
         log_prob = log_prob.reshape(-1, 1)
         if not bool(self.bc_actor.trained):  # train() before learn(): SAC's target

@@ -23,7 +23,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._sac import HookedSAC
+from r2wrap.baselines._sac import HookedSAC, sample_actions
 from r2wrap.errors import InvalidParameterError
 
 __all__ = [
@@ -264,7 +264,7 @@ class RLPD(HookedSAC):
             raise InvalidParameterError(f"`target_critics` should be at most n_critics ({n}). Received {k!r}")
 
     def _soft_value(self, observations: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
-        actions, log_prob = self.actor.action_log_prob(observations)
+        actions, log_prob = sample_actions(self.actor, observations)
         critic, k = self.critic_target, self.target_critics
         n = critic.n_critics
         if k is None or k >= n:

@@ -73,12 +73,20 @@ class SACSAIL(HookedSAC):
             raise InvalidParameterError(
                 f"SACSAIL needs a replay buffer that stores returns; {type(self.replay_buffer).__name__} does not"
             )
-        q = th.min(th.cat(self.critic_target(batch.observations, batch.actions), dim=1), dim=1, keepdim=True)[0]
+        q = self._target_q(batch.observations, batch.actions)
         v = self._soft_value(batch.observations, ent_coef)
         term = self.sail_alpha * sail_bonus(q, v, batch.returns, self.sail_clip)
         self._log("sail_bonus", term.mean().item())
         self._log("sail_return_used", (batch.returns > q).float().mean().item())
         return term
+
+    def _target_states(self, batch: Batch) -> list[th.Tensor]:
+        states = super()._target_states(batch)
+        return states if self.sail_alpha == 0 else [*states, batch.observations]  # V̄(s), after the 1-step V̄(s')
+
+    def _target_pairs(self, batch: Batch) -> list[tuple[th.Tensor, th.Tensor]]:
+        pairs = super()._target_pairs(batch)
+        return pairs if self.sail_alpha == 0 else [*pairs, (batch.observations, batch.actions)]  # Q̄(s, a)
 
     def _critic_target(self, batch: Batch, ent_coef: th.Tensor) -> th.Tensor:
         target = super()._critic_target(batch, ent_coef)
