@@ -43,9 +43,9 @@ class SACBC(HookedSAC):
         averaged: with λ = 2 and 64 demo rows, as the authors, the BC term weighs 128× a mean), with
         ``π(s)`` the actor's deterministic (mean, squashed) action. With ``q_filter`` on,
         ``q_i = [min_j Q_j(s_i, a_i) > min_j Q_j(s_i, π(s_i))]`` (Nair's Q-filter), else 1. The
-        Q-filter is **off by default**: measured here (METHOD-NOTES.md) only 5–25 % of demo rows
-        passed it and learning failed, while the unfiltered term made SAC learn reach and
-        button-press in 10k steps. Logs ``train/bc_loss`` (unweighted), ``train/bc_term`` and, with
+        Q-filter is **off by default**, as in the authors' STIR² (λ_BC = 2 without it): in 10k-step
+        probes of a BC term on SAC-R² only 5–25 % of demo rows passed it and reach and button-press
+        learnt far less, while the unfiltered term learnt both. Logs ``train/bc_loss`` (unweighted), ``train/bc_term`` and, with
         the Q-filter, ``train/q_filter_pass`` (fraction kept). Call :meth:`add_demonstrations`
         before ``learn``; ``model.save`` keeps the demo buffer and ``SACBC.load`` brings it back
         (with an R² buffer, it follows the loaded model's schedule from the next update on).
