@@ -76,7 +76,7 @@ def small_budget_rates(demos) -> dict[str, float]:
 
 @pytest.mark.slow
 def test_r2_beats_sac_without_demos(small_budget_rates) -> None:
-    """Measured 2026-12-14: r2 0.36, sac 0.00 (about 10 min for the three runs on the shared 2 cores)."""
+    """Measured 2026-12-14: r2 0.36, sac 0.00 (about 10 min for the three runs on a 2-core x86 CPU)."""
     assert small_budget_rates["r2"] > small_budget_rates["sac"], small_budget_rates
 
 

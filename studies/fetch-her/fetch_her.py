@@ -1,4 +1,4 @@
-"""FetchPush: SAC + HER against SAC + HER + R² + demonstrations (issue 11), 3 seeds.
+"""FetchPush: SAC + HER against SAC + HER + R² + demonstrations, 3 seeds.
 
 Both learners are SB3's SAC with ``MultiInputPolicy`` and SB3's ``HerReplayBuffer`` (4 future goals
 per real transition) on ``r2wrap.make_env("robotics/FetchPush-v4")`` (R = 100 on the success step,
