@@ -5,7 +5,7 @@ Run: ``.venv/bin/python tests/fuzz_counts.py`` (add ``--json`` for machine-reada
 It runs ``tests/test_fuzz_*.py`` once under pytest, reads each hypothesis test's statistics
 (the examples that ran in every phase: passing + failing; "invalid" draws, rejected before the
 test body ran, are not counted) and the ids of ``test_bad_input`` ("KIND | API"), and prints the
-totals with the wall time. The figures in the README come from this script.
+totals with the wall time.
 """
 
 from __future__ import annotations
