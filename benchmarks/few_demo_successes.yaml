@@ -2,7 +2,7 @@
 # successes also written into its demo store (success_store: 2000 transitions, the oldest online
 # episodes evicted first, never the demos), beside the few_demo.yaml rows it extends
 # (stir2-rel-3demos, r2-rel-ln-3demos: same settings, the option added). The datasets are built,
-# not shipped: bash benchmarks/hard_task_datasets.sh. One run at a time (2 cores, shared):
+# not shipped: bash datasets/hard_task_datasets.sh. One run at a time (2 cores, shared):
 #   r2wrap bench run benchmarks/few_demo_successes.yaml --jobs 1 --out runs/few-demo-successes \
 #     --csv studies/few-demo-successes/results.csv
 #   -ss2000  success_store 2000     -rel  the goal-relative features     -ln  a LayerNorm critic

@@ -33,7 +33,7 @@ class FingersReachPolicy:
         (``5 · (goal − hand)``, clipped). Success is measured from the fingers' centre, 4.5 cm
         below the hand, within 5 cm of the goal, so that policy's resting point lies 5 mm inside the
         edge of the success sphere: an imitating policy that comes from below and falls short by
-        5 mm in height stops just outside, as every near miss of ``benchmarks/failure_distance.py``
+        5 mm in height stops just outside, as every near miss of ``studies/failure-distance/``
         does. This one aims the hand 4.5 cm above the goal, the sphere's centre, with the same gain.
 
     Example:

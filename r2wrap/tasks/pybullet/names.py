@@ -8,7 +8,7 @@ __all__ = ["PYBULLET_LIMITS"]
 
 #: Steps before the time limit truncates an episode: 100, as the paper's RLBench episodes. The
 #: scripted experts' longest successes over 100 seeds are 21, 23, 28 and 74 steps
-#: (benchmarks/pybullet_experts.py).
+#: (datasets/pybullet_experts.py).
 PYBULLET_LIMITS: dict[str, int] = {
     "reach-target-v0": 100,
     "push-button-v0": 100,
