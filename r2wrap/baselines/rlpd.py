@@ -23,7 +23,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._sac import HookedSAC, sample_actions
+from r2wrap.baselines._sac import HookedSAC, _foreach_optimizers, sample_actions
 from r2wrap.errors import InvalidParameterError
 
 __all__ = [
@@ -179,8 +179,13 @@ class LayerNormSACPolicy(SACPolicy):
 
     Note:
         Pass it instead of ``"MlpPolicy"``: ``SAC(LayerNormSACPolicy, env, policy_kwargs=dict(n_critics=10))``;
-        it saves and loads as any SB3 policy class.
+        it saves and loads as any SB3 policy class. Its optimizers take torch's foreach form unless
+        ``optimizer_kwargs`` choose (the same updates bit for bit, less Python per step on a CPU).
     """
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        _foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """SB3's ``make_critic`` with the LayerNorm critic."""
@@ -189,7 +194,11 @@ class LayerNormSACPolicy(SACPolicy):
 
 
 class LayerNormTD3Policy(TD3Policy):
-    """SB3's TD3/DDPG policy whose critics are :class:`LayerNormContinuousCritic`."""
+    """SB3's TD3/DDPG policy whose critics are :class:`LayerNormContinuousCritic` (foreach optimizers, as above)."""
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        _foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """SB3's ``make_critic`` with the LayerNorm critic."""
