@@ -167,11 +167,7 @@ def test_other_methods_are_refused_by_name(method: str) -> None:
         build(method, _env(), demos=_demos(), seed=0, hyper=TINY)
 
 
-def test_demo_mix_her_on_box_and_mismatched_demos_are_refused() -> None:
-    with pytest.raises(InvalidParameterError, match="demo_fraction > 0 is not available for Dict observations"):
-        build("r2", _env(), demos=_demos(), seed=0, hyper=TINY)  # r2's default 0.5
-    with pytest.raises(InvalidParameterError, match="pass --set demo_fraction=0"):
-        build("demo", _env(), demos=_demos(), seed=0, hyper={**TINY, "demo_fraction": 0.5, "her": True})
+def test_her_on_box_and_mismatched_demos_are_refused() -> None:
     model, _ = build("r2", _env(), demos=None, seed=0, hyper=TINY)  # no demos: no demo mix, as on Box tasks
     assert type(model.replay_buffer) is R2DictReplayBuffer
     with pytest.raises(InvalidParameterError, match="`her` .*needs a goal-conditioned env with Dict observations"):

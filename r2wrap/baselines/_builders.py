@@ -13,7 +13,7 @@ require("stable_baselines3")
 
 from gymnasium import spaces  # noqa: E402
 from stable_baselines3 import SAC, HerReplayBuffer  # noqa: E402
-from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
+from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer  # noqa: E402
 from stable_baselines3.common.torch_layers import CombinedExtractor  # noqa: E402
 
 from r2wrap.baselines._buffers import NStepPairReplayBuffer, ReturnReplayBuffer  # noqa: E402
@@ -28,7 +28,14 @@ from r2wrap.baselines.rlpd import RLPD, LayerNormSACPolicy  # noqa: E402
 from r2wrap.baselines.sail import SACSAIL  # noqa: E402
 from r2wrap.baselines.stir2 import STIR2  # noqa: E402
 from r2wrap.sb3 import R2Callback, R2DictReplayBuffer, R2ReplayBuffer, add_demonstrations  # noqa: E402
-from r2wrap.sb3.demo_mix import DemoMixMixin, DemoMixReplayBuffer, R2DemoMixReplayBuffer  # noqa: E402
+from r2wrap.sb3.demo_mix import (  # noqa: E402
+    DemoMixDictReplayBuffer,
+    DemoMixHerReplayBuffer,
+    DemoMixMixin,
+    DemoMixReplayBuffer,
+    R2DemoMixDictReplayBuffer,
+    R2DemoMixReplayBuffer,
+)
 
 Built = tuple[Any, list[Any]]
 
@@ -47,6 +54,9 @@ _MIXED: dict[type, type] = {
     R2ReplayBuffer: R2DemoMixReplayBuffer,
     NStepPairReplayBuffer: DemoMixNStepPairReplayBuffer,
     ReturnReplayBuffer: DemoMixReturnReplayBuffer,
+    DictReplayBuffer: DemoMixDictReplayBuffer,
+    R2DictReplayBuffer: R2DemoMixDictReplayBuffer,
+    HerReplayBuffer: DemoMixHerReplayBuffer,
 }
 # The buffer each demo-in-buffer learner uses when the hyper names none.
 _OWN_BUFFER: dict[type, type] = {SACDemo: ReplayBuffer, SACfD: NStepPairReplayBuffer, SACSAIL: ReturnReplayBuffer}
@@ -66,7 +76,13 @@ def _r2_buffer_kwargs(own: dict[str, Any], kw: dict[str, Any]) -> dict[str, Any]
 
 
 def _mixed(
-    kw: dict[str, Any], base: type, demos: Transitions, fraction: float, relabel: bool, success_store: int = 0
+    kw: dict[str, Any],
+    base: type,
+    demos: Transitions,
+    fraction: float,
+    relabel: bool,
+    success_store: int = 0,
+    options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """``kw`` with ``base`` swapped for its demo-mix form, the demos written into its store.
 
@@ -81,7 +97,8 @@ def _mixed(
             "r2wrap.sb3.demo_mix.DemoMixMixin as replay_buffer_class, or set demo_fraction=0"
         )
     rb = dict(kw.get("replay_buffer_kwargs") or {})
-    rb.update(demo_fraction=fraction, demos=demos, demo_options={"relabel": relabel, "gamma": kw["gamma"]})
+    demo_options = {"relabel": relabel, "gamma": kw["gamma"], **(options or {})}
+    rb.update(demo_fraction=fraction, demos=demos, demo_options=demo_options)
     if success_store:  # online successes into the store too (r2wrap.sb3.success_store)
         rb["success_store"] = success_store
     return {**kw, "replay_buffer_class": mixed, "replay_buffer_kwargs": rb}
@@ -104,9 +121,11 @@ def _make(cls: Any, env: Any, own: dict[str, Any], kw: dict[str, Any], common: d
             kw = {**kw, "policy_kwargs": {"features_extractor_class": CombinedExtractor, **kw["policy_kwargs"]}}
     else:
         policy = LayerNormSACPolicy if layer_norm else "MlpPolicy"
-    if common["recipe"].get("her"):  # registry: only with Dict observations and demo_fraction 0
+    if common["recipe"].get("her"):  # registry: only with Dict observations
         rb = {**HER_KWARGS, **(kw.get("replay_buffer_kwargs") or {})}
-        kw = {**kw, "replay_buffer_class": HerReplayBuffer, "replay_buffer_kwargs": rb}
+        her = kw.get("replay_buffer_class")
+        her = her if isinstance(her, type) and issubclass(her, HerReplayBuffer) else HerReplayBuffer  # the mix's
+        kw = {**kw, "replay_buffer_class": her, "replay_buffer_kwargs": rb}
     cql = common["recipe"].get("cql_weight", 0.0)
     if cql and cls is SAC:  # SB3's SAC has no hook for it; HookedSAC is its update, restated
         cls = HookedSAC
@@ -127,6 +146,10 @@ def _demo_in_buffer(cls: Any) -> Callable[..., Built]:
         fraction = common["recipe"]["demo_fraction"]
         if demos is not None and fraction > 0:
             base = kw.get("replay_buffer_class") or _OWN_BUFFER.get(cls, ReplayBuffer)
+            if common["recipe"]["her"]:
+                base = HerReplayBuffer
+            elif base is ReplayBuffer and _is_dict(env):
+                base = DictReplayBuffer  # what SB3 picks for Dict observations
             return _make(cls, env, own, _mixed(kw, base, demos, fraction, relabel=False), common), []
         model = _make(cls, env, own, kw, common)
         if demos is not None:
@@ -166,9 +189,13 @@ def _r2_her(env: Any, demos: Transitions | None, own: dict[str, Any], kw: dict[s
         adaptive=r2["adaptive"],
         decay=r2["decay"],
     )
+    options = {k: r2[k] for k in ("horizon", "bonus", "success_reward", "mode")}
+    fraction = common["recipe"]["demo_fraction"]
+    if demos is not None and fraction > 0:  # the demos in a store of their own, HER on the online part
+        mixed = _mixed(kw, HerReplayBuffer, demos, fraction, relabel=True, options=options)
+        return _make(SAC, env, own, mixed, common), [callback]
     model = _make(SAC, env, own, kw, common)
     if demos is not None:
-        options = {k: r2[k] for k in ("horizon", "bonus", "success_reward", "mode")}
         add_demonstrations(model.replay_buffer, demos, gamma=model.gamma, relabel=True, **options)
     return model, [callback]
 
@@ -189,7 +216,7 @@ def _r2_buffer(cls: Any) -> Callable[..., Built]:
                 "there are none (demos=None): pass demonstrations (--demos) or set success_store=0"
             )
         if demos is not None and fraction > 0:
-            mixed = _mixed(kw, R2ReplayBuffer, demos, fraction, relabel=True, success_store=store)
+            mixed = _mixed(kw, base, demos, fraction, relabel=True, success_store=store)
             return _make(cls, env, own, mixed, common), []
         model = _make(cls, env, own, kw, common)  # demo_fraction=0: the demos in the main buffer, as before
         if demos is not None:

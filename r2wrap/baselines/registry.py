@@ -446,7 +446,7 @@ def _is_dict_space(space: Any) -> bool:
 
 
 def _check_observations(method: str, env: Any, recipe: dict[str, Any]) -> None:
-    """Dict observations only for :data:`DICT_METHODS`, without the demo mix; ``her`` only with them."""
+    """Dict observations only for :data:`DICT_METHODS` (the demo mix too); ``her`` only with them."""
     space = env.observation_space
     if not _is_dict_space(space):
         if recipe["her"]:
@@ -461,12 +461,6 @@ def _check_observations(method: str, env: Any, recipe: dict[str, Any]) -> None:
             f"method {method!r} does not take Dict observations (this env's: keys {sorted(space.spaces)}); "
             f"the methods that do: {', '.join(DICT_METHODS)}"
         )
-    if recipe["demo_fraction"]:
-        raise InvalidParameterError(
-            f"`demo_fraction`={recipe['demo_fraction']!r}: demo_fraction > 0 is not available for Dict observations "
-            "(the demo-mix buffers hold flat observations only); pass --set demo_fraction=0 "
-            "(the demos then go into the replay buffer, or the HER buffer with her=true)"
-        )
 
 
 def _episode_limit(env: Any) -> int | None:
@@ -479,14 +473,18 @@ def _episode_limit(env: Any) -> int | None:
 
 
 def _check_her_start(env: Any, recipe: dict[str, Any], demos: Any, learning_starts: int) -> None:
-    """SB3's ``HerReplayBuffer`` samples only from finished episodes: without demos (episodes already in
-    the buffer) the first update must come after the first episode can have ended."""
+    """SB3's ``HerReplayBuffer`` samples only from finished episodes: without demos in it (none, or kept
+    apart by the demo mix) the first update must come after the first episode can have ended."""
     limit = _episode_limit(env)
-    if recipe["her"] and demos is None and limit is not None and learning_starts < limit:
+    apart = demos is not None and 0 < (recipe["demo_fraction"] or 0) < 1  # HER's part holds online rows only
+    if recipe["her"] and (demos is None or apart) and limit is not None and learning_starts < limit:
+        where = (
+            "no demonstrations" if demos is None else f"the demos kept apart (demo_fraction={recipe['demo_fraction']})"
+        )
         raise InvalidParameterError(
-            f"`learning_starts`={learning_starts} with her=true and no demonstrations: SB3's HerReplayBuffer "
+            f"`learning_starts`={learning_starts} with her=true and {where}: SB3's HerReplayBuffer "
             f"samples only from finished episodes, and this env's first episode may run {limit} steps. "
-            f"Set learning_starts >= {limit}, or pass demonstrations (--demos)"
+            f"Set learning_starts >= {limit}" + (", or pass demonstrations (--demos)" if demos is None else "")
         )
 
 
@@ -568,11 +566,13 @@ def build(
         ``total_timesteps``) BC updates and counts each as one timestep, so callbacks that act every
         N calls (evaluation, checkpoints) still work.
         **Dict observations** (the Fetch tasks) are taken by :data:`DICT_METHODS` (``sac``, ``demo``,
-        ``r2``) with SB3's ``MultiInputPolicy`` and ``demo_fraction=0`` (the demo-mix buffers hold
-        flat observations only): ``demo`` a ``DictReplayBuffer`` with the demos, ``r2`` an
-        :class:`r2wrap.sb3.R2DictReplayBuffer`. With ``her=True`` the buffer is SB3's
-        ``HerReplayBuffer`` and ``r2`` returns an :class:`r2wrap.sb3.R2Callback` in the callbacks (the
-        README's "R² + HER"); the demos are written into the HER buffer, R²-labelled once for ``r2``.
+        ``r2``) with SB3's ``MultiInputPolicy``: ``demo`` a ``DictReplayBuffer``, ``r2`` an
+        :class:`r2wrap.sb3.R2DictReplayBuffer`, each in its demo-mix form with ``demo_fraction`` > 0
+        (:class:`r2wrap.sb3.demo_mix.DemoMixDictReplayBuffer`, ``R2DemoMixDictReplayBuffer``).
+        With ``her=True`` the buffer is SB3's ``HerReplayBuffer`` (with ``demo_fraction`` > 0
+        :class:`r2wrap.sb3.demo_mix.DemoMixHerReplayBuffer`: HER relabels the online part only, the
+        demo rows keep their recorded goals) and ``r2`` returns an :class:`r2wrap.sb3.R2Callback` in
+        the callbacks (the README's "R² + HER"); the demos are R²-labelled once, when written, for ``r2``.
 
     Example:
         >>> from r2wrap.testing.envs import TaggedEnv

@@ -12,12 +12,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
+from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer, ReplayBuffer
+from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
 from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
-from r2wrap.sb3.buffer import R2BufferMixin, R2NStepReplayBuffer, R2ReplayBuffer
+from r2wrap.sb3.buffer import R2BufferMixin, R2DictReplayBuffer, R2NStepReplayBuffer, R2ReplayBuffer
 from r2wrap.sb3.success_store import (
     SuccessRecorderMixin,
     SuccessShelf,
@@ -29,9 +30,12 @@ from r2wrap.sb3.success_store import (
 from r2wrap.transitions import Transitions
 
 __all__ = [
+    "DemoMixDictReplayBuffer",
+    "DemoMixHerReplayBuffer",
     "DemoMixMixin",
     "DemoMixNStepReplayBuffer",
     "DemoMixReplayBuffer",
+    "R2DemoMixDictReplayBuffer",
     "R2DemoMixNStepReplayBuffer",
     "R2DemoMixReplayBuffer",
     "demo_rows",
@@ -104,6 +108,8 @@ def _cat(online: Any, demo: Any) -> Any:
         return None
     if isinstance(online, tuple):
         return type(online)(*(_cat(a, b) for a, b in zip(online, demo, strict=True)))
+    if isinstance(online, dict):  # Dict observations: key by key
+        return {key: _cat(value, demo[key]) for key, value in online.items()}
     return th.cat([online, demo], dim=0)
 
 
@@ -155,6 +161,8 @@ class DemoMixMixin(SuccessRecorderMixin):
     """
 
     demo_store_class: ClassVar[type[ReplayBuffer]]
+    #: Options of the online buffer that its demo store does not take (HER's own).
+    online_only_options: ClassVar[tuple[str, ...]] = ()
     size: Any  # the SB3 buffer's
     buffer_size: int
     n_envs: int
@@ -218,7 +226,8 @@ class DemoMixMixin(SuccessRecorderMixin):
         del self._given_options  # only for that message: the demos are not kept twice
         self.demo_buffer_size = demo_buffer_size
         self.demo_buffer: ReplayBuffer | None = None
-        self._store_kwargs = {k: v for k, v in kwargs.items() if k not in _SCHEDULE_KEYS}
+        skip = (*_SCHEDULE_KEYS, *self.online_only_options)
+        self._store_kwargs = {k: v for k, v in kwargs.items() if k not in skip}
         self.demo_options = dict(demo_options or {})
         self._last_written: Transitions | None = None
         self.success_store = cap
@@ -440,3 +449,44 @@ class R2DemoMixReplayBuffer(DemoMixMixin, R2ReplayBuffer):
 
 class R2DemoMixNStepReplayBuffer(DemoMixMixin, R2NStepReplayBuffer):
     """:class:`r2wrap.sb3.R2NStepReplayBuffer` with the demo mix (the bonus enters both parts' n-step sums)."""
+
+
+class DemoMixDictReplayBuffer(DemoMixMixin, EpisodeBoundaryMixin, DictReplayBuffer):
+    """SB3's ``DictReplayBuffer`` (Dict observations, e.g. Fetch) with the demo mix.
+
+    Note:
+        The store is a ``DictReplayBuffer`` too; demonstrations come as
+        :func:`r2wrap.datasets.to_transitions` gives Dict observations (a structured array, a field
+        per key) and are written key by key. ``sample`` concatenates the two parts key by key.
+        Everything else is :class:`DemoMixMixin`'s.
+    """
+
+
+class R2DemoMixDictReplayBuffer(DemoMixMixin, R2DictReplayBuffer):
+    """:class:`r2wrap.sb3.R2DictReplayBuffer` with the demo mix: one schedule, one bonus for online and demo rows."""
+
+
+class DemoMixHerReplayBuffer(DemoMixMixin, HerReplayBuffer):
+    """SB3's ``HerReplayBuffer`` with the demonstrations in a store of their own and ``demo_fraction`` of every batch.
+
+    Note:
+        The online part is SB3's HER buffer and its own ``sample``: HER relabels the goals of the
+        online rows only (``n_sampled_goal``, ``goal_selection_strategy``, SB3's). The demo part is a
+        plain ``DictReplayBuffer``: its rows keep the goals they were recorded with (each row's own
+        ``desired_goal``, ``achieved_goal``) and the reward written with them (with
+        ``demo_options``: R² labels, a bonus b fixed when written, since no R² schedule lives in a
+        HER buffer; ``relabel=False`` for the raw rewards). So demo rows are never virtual goals,
+        and their rewards are the recorded success, not ``compute_reward`` of another goal. As SB3's
+        HER, the online part samples only finished episodes: ``learning_starts`` must let the first
+        online episode end (or ``demo_fraction=1``). The R² bonus of the online successes is
+        :class:`r2wrap.sb3.R2Callback`'s, as with SB3's buffer.
+    """
+
+    demo_store_class = DictReplayBuffer
+    online_only_options = ("env", "n_sampled_goal", "goal_selection_strategy", "copy_info_dict")
+
+    def truncate_last_trajectory(self) -> None:
+        """SB3's (the running episodes end where they stopped); the recorder forgets them too."""
+        if self.success_recorder is not None:
+            self.success_recorder.drop()
+        super().truncate_last_trajectory()

@@ -240,16 +240,28 @@ class SuccessShelf:
 def grown_store(store: ReplayBuffer, extra: int) -> ReplayBuffer:
     """The store with ``extra`` more rows per env after the ones it holds, which keep their place.
 
-    Every per-row array (SB3's and a mixin's: shape ``(buffer_size, n_envs, ...)``) is extended;
-    everything else (the schedule, counters, spaces) is the store's own, shared.
+    Every per-row array (SB3's and a mixin's: shape ``(buffer_size, n_envs, ...)``, also each key's
+    array of a ``DictReplayBuffer``'s observations) is extended; everything else (the schedule,
+    counters, spaces) is the store's own, shared.
     """
     size, used = store.buffer_size + extra, store.buffer_size if store.full else store.pos
+    rows = (store.buffer_size, store.n_envs)
+
+    def wider(value: np.ndarray) -> np.ndarray:
+        out = np.zeros((size, *value.shape[1:]), dtype=value.dtype)
+        out[: store.buffer_size] = value
+        return out
+
     grown = copy.copy(store)
     for name, value in vars(store).items():
-        if isinstance(value, np.ndarray) and value.shape[:2] == (store.buffer_size, store.n_envs):
-            wider = np.zeros((size, *value.shape[1:]), dtype=value.dtype)
-            wider[: store.buffer_size] = value
-            setattr(grown, name, wider)
+        if isinstance(value, np.ndarray) and value.shape[:2] == rows:
+            setattr(grown, name, wider(value))
+        elif (
+            isinstance(value, dict)
+            and value
+            and all(isinstance(v, np.ndarray) and v.shape[:2] == rows for v in value.values())
+        ):
+            setattr(grown, name, {k: wider(v) for k, v in value.items()})
     grown.buffer_size, grown.pos, grown.full = size, used, False
     return grown
 
