@@ -33,7 +33,9 @@ Options are merged in this order (later wins): the defaults (the recipe's), --co
 batch_size, gamma, net_arch, horizon, bonus, lambda_bc, ...; `hyper.KEY` to be explicit).
 Every method takes the recipe settings: demo_fraction (share of each batch drawn from the demos;
 r2, rlpd and ibrl 0.5, others 0), critic_layer_norm, n_critics, gradient_steps, learning_rate,
-cql_weight (a conservative term on the policy's actions in the critic loss; 0: none), e.g.
+cql_weight (a conservative term on the policy's actions in the critic loss; 0: none); r2, bc and stir2 take
+success_store (how many transitions of the demo store the agent's own successes may take, each successful
+episode written there as it ends, the oldest out first; 0, the default: none), e.g.
   r2wrap train metaworld/reach-v3 --method r2 --demos r2wrap/metaworld-reach-v3/expert-v0 \\
       --set demo_fraction=0.5 --set critic_layer_norm=true --set gradient_steps=2 --set learning_rate=5e-3
 """
