@@ -35,6 +35,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check r2wrap tests examples benchmarks
 	$(VENV)/bin/ruff format --check r2wrap tests examples benchmarks
 	$(VENV)/bin/mypy r2wrap
+	$(VENV)/bin/lint-imports
 
 test: lint
 	$(VENV)/bin/python -m pytest r2wrap tests -q

@@ -101,8 +101,8 @@ def run(args: argparse.Namespace) -> int:
     factory = env_factory(args.target, gamma=args.gamma)
     policy = None
     if args.expert:
-        experts = importlib.import_module("r2wrap.experts")
-        policy = _quiet_expert(experts.for_task(args.target, seed=args.seed))
+        tasks = importlib.import_module("r2wrap.tasks")
+        policy = _quiet_expert(tasks.for_task(args.target, seed=args.seed))
     report = check_env(
         factory,
         seed=args.seed,
@@ -141,7 +141,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--expert",
         action="store_true",
-        help="act with the task's scripted expert (r2wrap.experts.for_task) instead of random actions, so that "
+        help="act with the task's scripted expert (r2wrap.tasks.for_task) instead of random actions, so that "
         "successes happen and the success rules are checked",
     )
     parser.add_argument("--strict", action="store_true", help="exit 1 on warnings too")

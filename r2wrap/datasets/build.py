@@ -24,7 +24,8 @@ from r2wrap._deps import require
 from r2wrap.datasets.digest import content_digest
 from r2wrap.datasets.ids import dataset_id
 from r2wrap.errors import InvalidParameterError
-from r2wrap.experts import Expert, for_task
+from r2wrap.tasks import for_task
+from r2wrap.tasks.metaworld.experts import Expert
 from r2wrap.tasks import episode_limit, make_env, resolve_task
 
 __all__ = ["CODE_PERMALINK", "INFO_KEYS", "RecordedEpisode", "build_dataset", "record_episode"]
@@ -195,7 +196,7 @@ def build_dataset(
         seed: the seed of the whole build.
         noise: standard deviation of Gaussian action noise (also in the id: ``expert-noise0p1-v0``).
         version: which expert records (also in the id: ``expert-v1``): 0, the suite's; reach-v3's 1,
-            :class:`r2wrap.experts.FingersReachPolicy` (``r2wrap.experts.EXPERT_VERSIONS``).
+            ``FingersReachPolicy`` (r2wrap.tasks.metaworld.experts) (``r2wrap.tasks.EXPERT_VERSIONS``).
         out: the datasets root to write under (default: ``MINARI_DATASETS_PATH`` or ``~/.minari/datasets``).
         keep_failed: keep failed episodes too (then ``episodes`` counts attempts).
         max_attempts: give up after this many attempts (default ``10 * episodes``).

@@ -36,7 +36,7 @@ def build_command(dataset_id: str) -> str | None:
         True
     """
     from r2wrap.datasets.ids import dataset_version, parse_dataset_id
-    from r2wrap.experts import EXPERT_VERSIONS
+    from r2wrap.tasks import EXPERT_VERSIONS
 
     try:
         task, noise = parse_dataset_id(dataset_id)

@@ -173,10 +173,8 @@ class ResetSnapshot(gym.Wrapper[Any, Any, Any, Any]):
         if self._pending is not None:
             layer: Any = self.env
             while layer is not None:  # a seed waiting for the first reset would undo the restore
-                if callable(getattr(layer, "forget_seed", None)):
+                if callable(getattr(layer, "forget_seed", None)):  # the task envs: make_env(seed=) waits there
                     layer.forget_seed()
-                elif hasattr(layer, "_next_seed") and callable(getattr(layer, "seed", None)):
-                    layer.seed(None)  # r2wrap.tasks.robotics.FetchTask: make_env(seed=) waits in its next reset
                 layer = getattr(layer, "env", None)
             self.missing = set_env_rng_state(self.env, self._pending["env"])
             set_global_rng_state(self._pending["global"])
