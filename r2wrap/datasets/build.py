@@ -24,9 +24,8 @@ from r2wrap._deps import require
 from r2wrap.datasets.digest import content_digest
 from r2wrap.datasets.ids import dataset_id
 from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks import for_task
+from r2wrap.tasks import episode_limit, for_task, make_env, resolve_task
 from r2wrap.tasks.metaworld.experts import Expert
-from r2wrap.tasks import episode_limit, make_env, resolve_task
 
 __all__ = ["CODE_PERMALINK", "INFO_KEYS", "RecordedEpisode", "build_dataset", "record_episode"]
 
