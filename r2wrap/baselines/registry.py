@@ -35,7 +35,7 @@ __all__ = [
 
 METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "bconly", "rlpd", "ibrl")
 
-#: The recipes :func:`defaults` knows. ``best``: the best measured here (benchmarks/RESULTS.md, the
+#: The recipes :func:`defaults` knows. ``best``: the best of the Table 1 results (docs/results/table1.md, the
 #: Table 1 grid's ``-rel`` and ``-rel-ln`` rows): goal-relative features on Meta-World for every method
 #: (:func:`recipe_env_options`) and a LayerNorm critic for ``r2`` (``r2-rel`` .53 -> ``r2-rel-ln`` 1.00
 #: on button-press, .58 -> .71 on sweep-into; ``rlpd`` has one in both recipes). ``paper``: the
@@ -44,8 +44,8 @@ METHODS: tuple[str, ...] = ("sac", "demo", "fd", "bc", "sail", "r2", "stir2", "b
 RECIPES: tuple[str, ...] = ("best", "paper")
 DEFAULT_RECIPE = "best"
 
-# The authors' settings (METHOD-NOTES.md, "Training set-up the authors used"), except the learning
-# rate: the authors' 5e-3 was not tried here, 1e-3 helped SAC-R² a little over 3e-4 on this machine.
+# The authors' settings for the experiments of the paper's section 3, except the learning rate: 1e-3
+# instead of their 5e-3, which scored 0 on reach (the Table 1 grid's ``r2-lr5e-3`` row).
 _SAC: dict[str, Any] = {
     "learning_rate": 1e-3,
     "buffer_size": 100_000,
@@ -59,7 +59,7 @@ _SAC: dict[str, Any] = {
     "net_arch": [64, 64],
     "weight_decay": 1e-4,
 }
-# The training recipe every method takes alike, each its own setting (RLPD's pieces, issue 12):
+# The training recipe every method takes alike, each its own setting (RLPD's pieces):
 # the share of each batch drawn from the demonstrations, LayerNorm in the critic, the number of
 # critics. `gradient_steps` (updates per env step) and `learning_rate` are in _SAC above.
 # `her`: SB3's HerReplayBuffer (goal-conditioned envs with Dict observations only, DICT_METHODS).
@@ -299,7 +299,7 @@ def recipe_env_options(task: str, recipe: str = DEFAULT_RECIPE) -> dict[str, Any
         ``"best"`` turns on Meta-World's goal-relative features (goal − hand, goal − object,
         object − hand and their lengths, :class:`r2wrap.tasks.metaworld_env.MetaWorldTask`) for every
         method: with them ``r2`` went from .09 to .94 on reach-v3 and ``stir2`` from .57 to 1.00
-        (benchmarks/RESULTS.md). Other tasks, and ``"paper"``, get none.
+        (docs/results/table1.md). Other tasks, and ``"paper"``, get none.
 
     Example:
         >>> recipe_env_options("metaworld/reach-v3"), recipe_env_options("reach-v3", "paper")
