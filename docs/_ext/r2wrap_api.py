@@ -13,7 +13,8 @@ r2wrap documents each object once, under the public name a user imports (``r2wra
   comment written beside its definition in the defining module;
 - reads the first line of an attribute's or property's docstring as text, not as
   ``type: description``, and a field that reads ``L.`` as text, not as a list;
-- shows a private base class (``_LearnStart``) as the public class it derives from.
+- shows a private base class (``_LearnStart``) as the public class it derives from;
+- treats the names of one re-exported object as one target, not as an ambiguous reference.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from typing import Any
 
 from docutils import nodes
 from sphinx.application import Sphinx
+from sphinx.domains.python import PythonDomain
 from sphinx.ext.napoleon.docstring import GoogleDocstring
 from sphinx.pycode import ModuleAnalyzer
 from sphinx.util.nodes import make_refnode
@@ -214,7 +216,28 @@ def public_bases(app: Sphinx, name: str, obj: Any, options: Any, bases: list[typ
     bases[:] = out
 
 
+_find_obj = PythonDomain.find_obj
+
+
+def find_one_object(self: PythonDomain, env: Any, modname: str, classname: str, name: str, *args: Any) -> Any:
+    """``PythonDomain.find_obj``, where several names of one object (a re-export) are one match.
+
+    ``r2wrap.MissingGammaError`` is also ``r2wrap.sb3.MissingGammaError``: a docstring that cites it
+    by its short name would otherwise be "more than one target". The name nearest the citing module
+    wins, then the shortest. Names of different objects stay ambiguous, and warn.
+    """
+    matches = _find_obj(self, env, modname, classname, name, *args)
+    if len(matches) < 2 or not all(m[0].startswith(PACKAGE) for m in matches):
+        return matches
+    objects = [import_object(m[0]) for m in matches]
+    if not all(found for found, _ in objects) or len({id(_unwrap(obj)) for _, obj in objects}) != 1:
+        return matches
+    near = [m for m in matches if modname and m[0].rpartition(".")[0] == modname.rpartition(".")[0]]
+    return [min(near or matches, key=lambda m: len(m[0]))]
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
+    PythonDomain.find_obj = find_one_object  # type: ignore[method-assign]
     GoogleDocstring._parse_attribute_docstring = _attribute_docstring  # type: ignore[method-assign]
     app.connect("missing-reference", resolve_missing, priority=900)
     # before napoleon (priority 500), so the comment is read as a Google-style docstring too
