@@ -45,8 +45,9 @@ class SACBC(HookedSAC):
         ``q_i = [min_j Q_j(s_i, a_i) > min_j Q_j(s_i, π(s_i))]`` (Nair's Q-filter), else 1. The
         Q-filter is **off by default**, as in the authors' STIR² (λ_BC = 2 without it): in 10k-step
         probes of a BC term on SAC-R² only 5–25 % of demo rows passed it and reach and button-press
-        learnt far less, while the unfiltered term learnt both. Logs ``train/bc_loss`` (unweighted), ``train/bc_term`` and, with
-        the Q-filter, ``train/q_filter_pass`` (fraction kept). Call :meth:`add_demonstrations`
+        learnt far less, while the unfiltered term learnt both. Logs ``train/bc_loss``
+        (unweighted), ``train/bc_term`` and, with the Q-filter, ``train/q_filter_pass`` (fraction
+        kept). Call :meth:`add_demonstrations`
         before ``learn``; ``model.save`` keeps the demo buffer and ``SACBC.load`` brings it back
         (with an R² buffer, it follows the loaded model's schedule from the next update on).
         ``demo_fraction`` (the recipe option every method shares) changes the split: None (default)
