@@ -32,8 +32,8 @@ $(DEMO_STAMP): pyproject.toml
 venv: $(STAMP)
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check r2wrap tests examples benchmarks
-	$(VENV)/bin/ruff format --check r2wrap tests examples benchmarks
+	$(VENV)/bin/ruff check r2wrap tests examples benchmarks studies datasets docs/_scripts
+	$(VENV)/bin/ruff format --check r2wrap tests examples benchmarks studies datasets docs/_scripts
 	$(VENV)/bin/mypy r2wrap
 	$(VENV)/bin/lint-imports
 
