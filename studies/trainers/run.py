@@ -26,17 +26,18 @@ ROOT = HERE.parents[1]
 RESULTS = HERE / "results"
 BUDGET = 25_000
 
-# (trainer, task, seed), in the order they run: seed 0 of each task first, then the other seeds.
+# (trainer, task, seed), in the order they run: seed 0 of each row first, then the other seeds, so
+# that a grid cut short still has every row.
 GRID: list[tuple[str, str, int]] = [
     ("torchrl", "button-press-v3", 0),
     ("torchrl", "reach-v3", 0),
-    ("torchrl", "button-press-v3", 1),
-    ("torchrl", "button-press-v3", 2),
-    ("torchrl", "reach-v3", 1),
-    ("torchrl", "reach-v3", 2),
     ("cleanrl", "button-press-v3", 0),
+    ("torchrl", "button-press-v3", 1),
     ("cleanrl", "button-press-v3", 1),
+    ("torchrl", "reach-v3", 1),
+    ("torchrl", "button-press-v3", 2),
     ("cleanrl", "button-press-v3", 2),
+    ("torchrl", "reach-v3", 2),
 ]
 
 
