@@ -19,6 +19,7 @@ import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.sac.policies import Actor
@@ -100,6 +101,22 @@ def soft_td_target(
 
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+_MODULE_TRAIN = th.nn.Module.train
+
+
+def flat_training_mode(module: th.nn.Module, mode: bool) -> None:
+    """``module.train(mode)``: every submodule's ``training`` flag set, in one flat pass.
+
+    Torch's ``train`` recurses module by module; SB3 calls it twice an env step (acting, then
+    training), and on a small SAC policy the recursion costs more than twice this pass. A module
+    with its own ``train`` (or a mode that is not a bool) gets torch's call instead.
+    """
+    modules = list(module.modules())
+    if not isinstance(mode, bool) or any(type(m).train is not _MODULE_TRAIN for m in modules):
+        module.train(mode)
+        return
+    for m in modules:
+        object.__setattr__(m, "training", mode)
 
 
 def _restated(actor: Any) -> bool:
@@ -438,7 +455,10 @@ class HookedSAC(SAC):
             updates the critic (and its target) ``k`` times, and then ``ã``, α and the actor on the
             group's last minibatch (RLPD's order). α in every loss is its value before its update.
         """
-        self.policy.set_training_mode(True)
+        if type(self.policy).set_training_mode is BasePolicy.set_training_mode:  # SB3's: self.train(mode)
+            flat_training_mode(self.policy, True)
+        else:
+            self.policy.set_training_mode(True)
         optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]

@@ -23,7 +23,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._sac import HookedSAC, _foreach_optimizers, sample_actions
+from r2wrap.baselines._sac import HookedSAC, _foreach_optimizers, flat_training_mode, sample_actions
 from r2wrap.errors import InvalidParameterError
 
 __all__ = [
@@ -71,6 +71,9 @@ class EnsembleLayerNorm(nn.Module):
         """As :class:`EnsembleLinear`: all members, or the ``members`` given."""
         weight, bias = (self.weight, self.bias) if members is None else (self.weight[members], self.bias[members])
         return F.layer_norm(x, (self.features,), eps=self.eps) * weight + bias
+
+
+_MEMBERWISE = (EnsembleLinear, EnsembleLayerNorm)
 
 
 class LayerNormContinuousCritic(ContinuousCritic):
@@ -133,9 +136,22 @@ class LayerNormContinuousCritic(ContinuousCritic):
         layers.append(EnsembleLinear(n_critics, dims[-1], 1))
         self.ensemble = nn.Sequential(*layers)
 
+    def _run(self, x: th.Tensor, members: th.Tensor | None = None) -> th.Tensor:
+        """The (n or k, B, in) input through the layers (all members, or ``members``).
+
+        Each layer's ``forward`` is called directly unless it has hooks: the module-call overhead is
+        a sixth of a small critic's time on a CPU.
+        """
+        for layer in self.ensemble:
+            call = layer if layer._forward_hooks or layer._forward_pre_hooks else layer.forward
+            x = call(x, members) if isinstance(layer, _MEMBERWISE) else call(x)
+        return x
+
     def _q_values(self, features: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
         x = th.cat([features, actions], dim=1)
-        return tuple(self.ensemble(x.unsqueeze(0).expand(self.n_critics, *x.shape)).unbind(0))
+        if self.ensemble._forward_hooks or self.ensemble._forward_pre_hooks:
+            return tuple(self.ensemble(x.unsqueeze(0).expand(self.n_critics, *x.shape)).unbind(0))
+        return tuple(self._run(x.unsqueeze(0).expand(self.n_critics, *x.shape)).unbind(0))
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
         # as SB3: the features extractor learns from the actor's loss only when it is shared
@@ -162,10 +178,7 @@ class LayerNormContinuousCritic(ContinuousCritic):
         with th.set_grad_enabled(not self.share_features_extractor):
             features = self.extract_features(obs, self.features_extractor)
         x = th.cat([features, actions], dim=1)
-        x = x.unsqueeze(0).expand(len(members), *x.shape)
-        for layer in self.ensemble:
-            x = layer(x, members) if isinstance(layer, EnsembleLinear | EnsembleLayerNorm) else layer(x)
-        return x.squeeze(-1).T
+        return self._run(x.unsqueeze(0).expand(len(members), *x.shape), members).squeeze(-1).T
 
     def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """The first critic's value (TD3's actor loss), as SB3's."""
@@ -180,12 +193,17 @@ class LayerNormSACPolicy(SACPolicy):
     Note:
         Pass it instead of ``"MlpPolicy"``: ``SAC(LayerNormSACPolicy, env, policy_kwargs=dict(n_critics=10))``;
         it saves and loads as any SB3 policy class. Its optimizers take torch's foreach form unless
-        ``optimizer_kwargs`` choose (the same updates bit for bit, less Python per step on a CPU).
+        ``optimizer_kwargs`` choose (the same updates bit for bit, less Python per step on a CPU),
+        and ``set_training_mode`` sets the modules' flags in one flat pass.
     """
 
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)
         _foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
+
+    def set_training_mode(self, mode: bool) -> None:
+        """SB3's (``self.train(mode)``), in one flat pass over the modules."""
+        flat_training_mode(self, mode)
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """SB3's ``make_critic`` with the LayerNorm critic."""
@@ -199,6 +217,10 @@ class LayerNormTD3Policy(TD3Policy):
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)
         _foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
+
+    def set_training_mode(self, mode: bool) -> None:
+        """SB3's (``self.train(mode)``), in one flat pass over the modules."""
+        flat_training_mode(self, mode)
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """SB3's ``make_critic`` with the LayerNorm critic."""
