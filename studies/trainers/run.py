@@ -109,14 +109,16 @@ def run_one(trainer: str, task: str, seed: int, commit: bool) -> None:
 
 
 # -- report ----------------------------------------------------------------------------------------
-def _curves(path: Path) -> dict[tuple[str, str, str], list[tuple[int, float]]]:
-    """(task, label, seed) -> [(step, success rate)] from a tidy CSV."""
+def _curves(path: Path) -> tuple[dict[tuple[str, str, str], list[tuple[int, float]]], dict[tuple[str, str], set[str]]]:
+    """(task, label, seed) -> [(step, success rate)] from a tidy CSV, and (task, label) -> the commits."""
     out: dict[tuple[str, str, str], list[tuple[int, float]]] = {}
+    commits: dict[tuple[str, str], set[str]] = {}
     with path.open() as f:
         for r in csv.DictReader(f):
             key = (r["task"], r.get("trainer") or r["row"], r["seed"])
             out.setdefault(key, []).append((int(r["step"]), float(r["success_rate"])))
-    return out
+            commits.setdefault(key[:2], set()).add(r["commit"][:7])
+    return out, commits
 
 
 def report() -> None:
@@ -131,16 +133,16 @@ def report() -> None:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
-    ours = _curves(HERE / "results.csv") if rows else {}
-    sb3 = {
-        (task, "sb3 (r2wrap train, r2-rel-ln)", seed): curve
-        for (task, row, seed), curve in _curves(ROOT / "benchmarks" / "results" / "table1" / "results.csv").items()
-        if row == "r2-rel-ln" and task in {"metaworld/button-press-v3", "metaworld/reach-v3"}
-    }
+    ours, commits = _curves(HERE / "results.csv") if rows else ({}, {})
+    table1, table1_commits = _curves(ROOT / "benchmarks" / "results" / "table1" / "results.csv")
+    label = "sb3 (r2wrap train, r2-rel-ln)"
+    tasks = {"metaworld/button-press-v3", "metaworld/reach-v3"}
+    sb3 = {(task, label, seed): c for (task, row, seed), c in table1.items() if row == "r2-rel-ln" and task in tasks}
+    commits.update({(task, label): table1_commits[(task, "r2-rel-ln")] for task in tasks})
     curves = {**sb3, **ours}
     steps = list(range(0, BUDGET + 1, 2500))
-    print("| task | trainer | seeds | final (per seed) | final mean | mean of the last 3 evaluations |")
-    print("|---|---|---|---|---|---|")
+    print("| task | trainer | seeds | final (per seed) | final mean | mean of the last 3 evaluations | commit |")
+    print("|---|---|---|---|---|---|---|")
     by: dict[tuple[str, str], list[list[tuple[int, float]]]] = {}
     for (task, label, _seed), curve in sorted(curves.items()):
         if max(s for s, _ in curve) >= BUDGET:
@@ -149,7 +151,8 @@ def report() -> None:
         finals = [c[-1][1] for c in runs]
         last3 = [statistics.mean(v for _, v in c[-3:]) for c in runs]
         print(f"| {task.split('/')[-1]} | {label} | {len(runs)} | {' '.join(f'{x:.2f}' for x in finals)} | "
-              f"{statistics.mean(finals):.2f} | {statistics.mean(last3):.2f} |")  # fmt: skip
+              f"{statistics.mean(finals):.2f} | {statistics.mean(last3):.2f} | "
+              f"{', '.join(sorted(commits[(task, label)]))} |")  # fmt: skip
     print("\nmean success rate over seeds at each evaluation step:\n")
     print("| task | trainer | " + " | ".join(str(s) for s in steps) + " |")
     print("|---|---|" + "---|" * len(steps))
