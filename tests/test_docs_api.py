@@ -22,14 +22,22 @@ PACKAGES = (
     "r2wrap.testing",
     "r2wrap.training",
 )
-DIRECTIVE = re.compile(
-    r"^\s*\.\. (?:auto|py:)(?:class|function|exception|data|method|attribute|module)::\s+(\S+)", re.M
-)
+DIRECTIVE = re.compile(r"^\s*\.\. (?:auto|py:)(?:class|function|exception|data|method|attribute)::\s+([\w.]+)")
+MODULE = re.compile(r"^\s*\.\. (?:py:module|currentmodule|py:currentmodule)::\s+([\w.]+)")
 
 
 def api_entries() -> dict[str, Path]:
-    """``full name -> page`` for every autodoc directive of docs/api/."""
-    return {name: page for page in sorted(API.glob("*.md")) for name in DIRECTIVE.findall(page.read_text("utf-8"))}
+    """``full name -> page`` for every object directive of docs/api/ (a bare name is in the current module)."""
+    out: dict[str, Path] = {}
+    for page in sorted(API.glob("*.md")):
+        module = ""
+        for line in page.read_text("utf-8").splitlines():
+            if match := MODULE.match(line):
+                module = match[1]
+            elif match := DIRECTIVE.match(line):
+                name = match[1]
+                out[name if name.startswith("r2wrap") or not module else f"{module}.{name}"] = page
+    return out
 
 
 def _import(name: str) -> object:

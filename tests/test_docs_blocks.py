@@ -95,6 +95,8 @@ def run_python(path: Path, page: list[Block]) -> None:
         with contextlib.redirect_stdout(printed), warnings.catch_warnings():
             # a page's example must not lean on a default it would warn about
             warnings.simplefilter("error", UndiscountedBoundWarning)
+            # nor on a path r2wrap has moved
+            warnings.filterwarnings("error", message=r"r2wrap\..* is deprecated", category=DeprecationWarning)
             exec(compile(block.code, where, "exec"), namespace)
         if block.output is not None:
             assert _normalized(printed.getvalue()) == _normalized(block.output), f"{where} printed otherwise"
