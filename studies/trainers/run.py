@@ -123,7 +123,7 @@ def _curves(path: Path) -> tuple[dict[tuple[str, str, str], list[tuple[int, floa
 
 def report() -> None:
     """Merge the runs into results.csv and print the README's tables beside SB3's ``r2-rel-ln`` rows."""
-    files = sorted(RESULTS.glob("*/*-seed*.csv"))
+    files = sorted(p for p in RESULTS.glob("*/*-seed*.csv") if not p.name.endswith(".partial.csv"))
     rows: list[dict[str, str]] = []
     for path in files:
         with path.open() as f:
