@@ -245,37 +245,17 @@ def build_dataset(
         )
     if target.exists():  # only now, so a failed rebuild leaves the old dataset in place
         shutil.rmtree(target)
-    return _write(
-        minari,
-        ds_id,
-        root,
-        env,
-        kept,
-        seed=seed,
-        noise=noise,
-        version=version,
-        attempts=attempts,
-        successes=successes,
-        keep_failed=keep_failed,
+    facts = dict(
+        seed=seed, noise=noise, version=version, attempts=attempts, successes=successes, keep_failed=keep_failed
     )
+    return _write(minari, ds_id, root, env, kept, facts)
 
 
-def _write(minari: Any, ds_id: str, root: Path, env: Any, kept: list[RecordedEpisode], **facts: Any) -> Any:
+def _write(minari: Any, ds_id: str, root: Path, env: Any, kept: list[RecordedEpisode], facts: dict[str, Any]) -> Any:
     from r2wrap import __version__
 
-    buffers = [
-        minari.data_collector.EpisodeBuffer(
-            id=i,
-            seed=ep.seed,
-            observations=ep.observations,
-            actions=ep.actions,
-            rewards=ep.rewards,
-            terminations=ep.terminations,
-            truncations=ep.truncations,
-            infos=ep.infos,
-        )
-        for i, ep in enumerate(kept)
-    ]
+    # A RecordedEpisode's fields are EpisodeBuffer's arguments, by name (all but the episode's id).
+    buffers = [minari.data_collector.EpisodeBuffer(id=i, **vars(ep)) for i, ep in enumerate(kept)]
     task = env.unwrapped.task
     success_rate = facts["successes"] / facts["attempts"]
     description, algorithm = _provenance(task, env, len(kept), facts)
