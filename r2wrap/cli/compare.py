@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from r2wrap.cli._options import add_assignments, add_evaluation
 from r2wrap.errors import InvalidParameterError
 
 HELP = "train several methods over several seeds on one task; write a table and a plot"
@@ -35,21 +36,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default 0,1,2)")
     p.add_argument("--steps", type=int, default=10_000, help="environment steps per run (default 10000)")
     p.add_argument("--demos", help="dataset id (default: the task's expert dataset)")
-    p.add_argument("--eval-every", type=int, help="steps between evaluations (default 2500)")
-    p.add_argument("--eval-episodes", type=int, help="episodes per evaluation (default 50)")
+    add_evaluation(p)
     p.add_argument(
         "--recipe",
         help="whose defaults, as for `r2wrap train` (default best: the best measured; paper: the paper's settings)",
     )
     p.add_argument("--out", metavar="DIR", help="the comparison folder (default runs/compare/<task>)")
-    p.add_argument(
-        "--set",
-        dest="sets",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="a setting for every run (repeatable), as for `r2wrap train`",
-    )
+    add_assignments(p, "--set", "sets", "a setting for every run (repeatable), as for `r2wrap train`")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
     return p

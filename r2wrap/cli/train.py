@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from r2wrap.cli._options import add_assignments, add_evaluation
 from r2wrap.errors import InvalidParameterError
 
 HELP = "train a method (SAC, SAC-Demo, SAC-R², ...) on a task and write a run folder"
@@ -61,28 +62,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="environment steps (default 20000)")
     p.add_argument("--seed", type=int, help="seed (default 0)")
     p.add_argument("--config", metavar="YAML", help="a YAML file of options (the keys of config.yaml's `options`)")
-    p.add_argument("--eval-every", type=int, help="steps between evaluations (default 2500)")
-    p.add_argument("--eval-episodes", type=int, help="episodes per evaluation (default 50)")
+    add_evaluation(p)
     p.add_argument("--eval-seed", type=int, help="seed of the eval env (default seed + 1000000)")
     p.add_argument("--checkpoint-every", type=int, help="steps between checkpoints (default 5000; 0: only at the end)")
     p.add_argument("--run-dir", metavar="DIR", help="the run folder (default runs/<task>/<method>-seed<seed>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint")
-    p.add_argument(
+    add_assignments(
+        p,
         "--set",
-        dest="sets",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="set an option or learner setting (repeatable; VALUE is YAML), e.g. her=true (HER, robotics/Fetch*)",
+        "sets",
+        "set an option or learner setting (repeatable; VALUE is YAML), e.g. her=true (HER, robotics/Fetch*)",
     )
-    p.add_argument(
-        "--env-option",
-        dest="env_sets",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="an option for the env maker (repeatable)",
-    )
+    add_assignments(p, "--env-option", "env_sets", "an option for the env maker (repeatable)")
     p.add_argument(
         "--success-key",
         metavar="KEY",
