@@ -23,22 +23,32 @@ from __future__ import annotations
 from r2wrap.tasks._suite import Suite
 from r2wrap.tasks.metaworld import EPISODE_LIMITS, METAWORLD, METAWORLD_V3
 from r2wrap.tasks.pybullet import PYBULLET
-
-# Public too, not yet in __all__ (their API entries come with it): for_task, EXPERT_VERSIONS, ROBOTICS.
-from r2wrap.tasks.registry import EXPERT_VERSIONS as EXPERT_VERSIONS
-from r2wrap.tasks.registry import SUITES, TASKS, episode_limit, gym_id, make_env, register_tasks, resolve_task, suite_of
-from r2wrap.tasks.registry import for_task as for_task
-from r2wrap.tasks.robotics import ROBOTICS as ROBOTICS
+from r2wrap.tasks.registry import (
+    EXPERT_VERSIONS,
+    SUITES,
+    TASKS,
+    episode_limit,
+    for_task,
+    gym_id,
+    make_env,
+    register_tasks,
+    resolve_task,
+    suite_of,
+)
+from r2wrap.tasks.robotics import ROBOTICS
 
 __all__ = [
     "EPISODE_LIMITS",
+    "EXPERT_VERSIONS",
     "METAWORLD",
     "METAWORLD_V3",
     "PYBULLET",
+    "ROBOTICS",
     "SUITES",
     "TASKS",
     "Suite",
     "episode_limit",
+    "for_task",
     "gym_id",
     "make_env",
     "register_tasks",
