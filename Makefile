@@ -37,7 +37,8 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy r2wrap
 	$(VENV)/bin/lint-imports
 
-test: lint
+# The linters, the documentation site (warnings are errors) and the suite: what CI runs.
+test: lint docs
 	$(VENV)/bin/python -m pytest r2wrap tests -q
 
 # The main job: SAC with R² and the authors' BC term (STIR²) from the shipped demos, about a minute.
