@@ -151,9 +151,9 @@ def test_bad_input_is_named() -> None:
         make_env("robotics/FetchPushh-v4")
     with pytest.raises(InvalidParameterError, match="unknown option"):
         make_env("robotics/FetchPush-v4", num_goals=3)
-    with pytest.raises(InvalidParameterError, match="`task` should be one of"):
+    with pytest.raises(InvalidParameterError, match="unknown Fetch task"):
         FetchTask("FetchCatch-v4")
-    with pytest.raises(InvalidParameterError, match="`task` should be one of"):
+    with pytest.raises(InvalidParameterError, match="unknown Fetch task"):
         FetchExpert("metaworld/reach-v3")
     with pytest.raises(InvalidParameterError, match="`noise` should be a finite number >= 0. Received -0.1"):
         FetchExpert("robotics/FetchReach-v4", noise=-0.1)

@@ -8,16 +8,17 @@ modules can use it without reaching the registry.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable, Mapping, Sequence
+import math
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from r2wrap.errors import InvalidParameterError
 
-__all__ = ["ExpertFactory", "Suite", "check_expert_version", "unknown_task"]
+__all__ = ["ExpertFactory", "ScriptedExpert", "Suite", "check_expert_version", "suite_name", "unknown_task"]
 
 #: A suite's expert: ``factory(task, noise=, seed=)`` (and ``version=`` where the suite has versions)
 #: returns ``obs -> action``, float32 in the action space, with a ``rng`` attribute for its noise.
@@ -81,11 +82,12 @@ class Suite:
         return f"{self.gym_prefix}{name}"
 
 
-def unknown_task(task: object, tasks: Sequence[str]) -> InvalidParameterError:
+def unknown_task(task: object, tasks: Sequence[str], label: str = "") -> InvalidParameterError:
     """The error for a name that is none of ``tasks``: close matches first, then every other task.
 
     The close matches are looked for among the tasks of the prefix the name gives (all of them when
-    it gives none or an unknown one), by the part after the last slash.
+    it gives none or an unknown one), by the part after the last slash. ``label`` names the suite
+    (``"unknown PyBullet task"``) where only one suite's tasks are valid.
 
     Example:
         >>> print(unknown_task("metaworld/rech-v3", ["metaworld/reach-v3", "metaworld/push-v3"]))
@@ -97,7 +99,28 @@ def unknown_task(task: object, tasks: Sequence[str]) -> InvalidParameterError:
     close = [by_bare[b] for b in difflib.get_close_matches(bare, list(by_bare), n=3, cutoff=0.6)]
     rest = [t for t in tasks if t not in close]
     head = f"closest: {', '.join(close)}; " if close else ""
-    return InvalidParameterError(f"unknown task {task!r}; {head}valid tasks: {', '.join(rest)}")
+    kind = f"{label} task" if label else "task"
+    return InvalidParameterError(f"unknown {kind} {task!r}; {head}valid tasks: {', '.join(rest)}")
+
+
+def suite_name(task: object, prefix: str, names: Collection[str], label: str) -> str:
+    """The name without the prefix of one of a suite's tasks, given with or without its prefix.
+
+    Example:
+        >>> suite_name("robotics/FetchPush-v4", "robotics", ["FetchPush-v4"], "Fetch")
+        'FetchPush-v4'
+        >>> suite_name("FetchPsh-v4", "robotics", ["FetchPush-v4"], "Fetch")
+        Traceback (most recent call last):
+        ...
+        r2wrap.errors.InvalidParameterError: unknown Fetch task 'FetchPsh-v4'; closest: robotics/FetchPush-v4; ...
+
+    Raises:
+        InvalidParameterError: none of ``names`` (the close ones and every valid task named, by ``label``).
+    """
+    name = str(task).removeprefix(f"{prefix}/")
+    if isinstance(task, str) and name in names:
+        return name
+    raise unknown_task(task, [f"{prefix}/{n}" for n in names], label)
 
 
 def check_expert_version(task: str, version: object, versions: Mapping[int, object]) -> int:
@@ -118,3 +141,52 @@ def check_expert_version(task: str, version: object, versions: Mapping[int, obje
     if isinstance(version, bool) or not isinstance(version, int) or version not in valid:
         raise InvalidParameterError(f"{task} has no expert version {version!r}; valid: {', '.join(map(str, valid))}")
     return version
+
+
+class ScriptedExpert:
+    """``obs -> action``: a scripted plan's action, plus optional Gaussian noise, clipped to [-1, 1].
+
+    Note:
+        The base of every suite's expert. A subclass names its suite (``prefix``, ``label``) and its
+        ``plans`` (task name without the prefix -> ``obs -> action``), or builds its own
+        :meth:`plan_action`. The clip comes after the noise, so a dataset holds the action the env
+        applied (Meta-World's policies return actions far outside the action space). The noise is
+        drawn from ``rng`` (a ``numpy.random.Generator``; a dataset build sets it per episode).
+
+    Args:
+        task: one of the suite's tasks, with or without its prefix.
+        noise: standard deviation of the Gaussian noise added to each action dim (≥ 0).
+        seed: seed of the noise (None: fresh entropy).
+
+    Raises:
+        InvalidParameterError: an unknown task, or a noise that is not a finite number ≥ 0.
+    """
+
+    prefix: ClassVar[str] = ""
+    label: ClassVar[str] = ""
+    plans: ClassVar[Mapping[str, Callable[[Any], NDArray[np.float64]]]] = {}
+
+    def __init__(self, task: str, noise: float = 0.0, seed: int | None = None) -> None:
+        name = suite_name(task, self.prefix, self.plans, self.label)
+        self._start(f"{self.prefix}/{name}", noise, seed)
+        self.plan = self.plans[name]
+
+    def _start(self, task: str, noise: object, seed: int | None) -> None:
+        if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
+            raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
+        self.task, self.noise = task, float(noise)
+        self.rng = np.random.default_rng(seed)
+
+    def plan_action(self, obs: Any) -> NDArray[np.float64]:
+        """The plan's action for one observation, before the noise and the clip."""
+        return self.plan(obs)
+
+    def __call__(self, obs: Any) -> NDArray[np.float32]:
+        """The action for one observation, float32 in [-1, 1]."""
+        action = self.plan_action(obs)
+        if self.noise > 0:
+            action = action + self.rng.normal(0.0, self.noise, size=action.shape)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.task!r}, noise={self.noise})"

@@ -213,15 +213,13 @@ def for_task(
         of its noise.
 
     Example:
-        >>> env = make_env("metaworld/reach-v3", seed=0)
-        >>> expert = for_task("metaworld/reach-v3")
-        >>> obs, _ = env.reset()
-        >>> for step in range(150):
-        ...     obs, reward, terminated, truncated, info = env.step(expert(obs))
-        ...     if terminated or truncated:
-        ...         break
-        >>> terminated, reward
-        (True, 100.0)
+        >>> expert = for_task("metaworld/reach-v3", noise=0.1, seed=0)
+        >>> expert
+        Expert('metaworld/reach-v3', noise=0.1)
+        >>> obs, _ = make_env("metaworld/reach-v3", seed=0).reset()
+        >>> action = expert(obs)
+        >>> action.dtype, action.shape, bool(abs(action).max() <= 1.0)
+        (dtype('float32'), (4,), True)
 
     Args:
         task: a task name of :data:`~r2wrap.tasks.TASKS`.

@@ -6,15 +6,13 @@ Meta-World's scripted policy, a later version one of :data:`POLICY_VERSIONS`.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from r2wrap._deps import require
-from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks._suite import check_expert_version
+from r2wrap.tasks._suite import ScriptedExpert, check_expert_version
 from r2wrap.tasks.metaworld.env import GOAL, HAND
 from r2wrap.tasks.metaworld.names import metaworld_name
 
@@ -61,7 +59,7 @@ __test__ = {"FingersReachPolicy": FingersReachPolicy}
 POLICY_VERSIONS: dict[str, dict[int, type]] = {"reach-v3": {1: FingersReachPolicy}}
 
 
-class Expert:
+class Expert(ScriptedExpert):
     """``obs -> action``: Meta-World's scripted policy, plus optional Gaussian noise, clipped to [-1, 1].
 
     Note:
@@ -81,22 +79,17 @@ class Expert:
     """
 
     def __init__(self, task: str, noise: float = 0.0, seed: int | None = None, version: int = 0) -> None:
-        name = metaworld_name(task)
-        if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
-            raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
-        check_expert_version(f"metaworld/{name}", version, POLICY_VERSIONS.get(name, {}))
+        name = metaworld_name(task)  # Meta-World's policies are looked up by name, not in `plans`
+        self._start(f"metaworld/{name}", noise, seed)
+        check_expert_version(self.task, version, POLICY_VERSIONS.get(name, {}))
         policies = require("metaworld.policies")
-        self.task, self.noise, self.version = f"metaworld/{name}", float(noise), int(version)
+        self.version = int(version)
         own = POLICY_VERSIONS.get(name, {}).get(version)
         self.policy: Any = own() if own is not None else policies.ENV_POLICY_MAP[name]()
-        self.rng = np.random.default_rng(seed)
 
-    def __call__(self, obs: ArrayLike) -> NDArray[np.float32]:
-        """The action for one observation (39,), float32 in [-1, 1]."""
-        action = np.asarray(self.policy.get_action(np.asarray(obs, dtype=np.float64)), dtype=np.float64)
-        if self.noise > 0:
-            action = action + self.rng.normal(0.0, self.noise, size=action.shape)
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
+    def plan_action(self, obs: ArrayLike) -> NDArray[np.float64]:
+        """The policy's action for one observation (39,)."""
+        return np.asarray(self.policy.get_action(np.asarray(obs, dtype=np.float64)), dtype=np.float64)
 
     def __repr__(self) -> str:
         version = f", version={self.version}" if self.version else ""

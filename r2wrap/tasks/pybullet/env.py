@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks.pybullet.names import PYBULLET_LIMITS
+from r2wrap.tasks._suite import suite_name
 from r2wrap.tasks.pybullet.robot import OBS_DIM, Panda, bullet, quiet_stdout
 from r2wrap.tasks.pybullet.scenes import SCENES
 
@@ -83,11 +83,7 @@ class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 24}  # noqa: RUF012 (as gym.Env)
 
     def __init__(self, task: str, render_mode: str | None = None, width: int = 480, height: int = 480) -> None:
-        name = str(task).removeprefix("pybullet/")
-        if name not in SCENES:
-            raise InvalidParameterError(
-                f"unknown PyBullet task {task!r}; valid: {', '.join(f'pybullet/{n}' for n in PYBULLET_LIMITS)}"
-            )
+        name = suite_name(task, "pybullet", SCENES, "PyBullet")
         if render_mode not in (None, "rgb_array"):
             raise InvalidParameterError(f"`render_mode` should be None or 'rgb_array'. Received {render_mode!r}")
         for label, size in (("width", width), ("height", height)):

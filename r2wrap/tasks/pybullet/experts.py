@@ -8,14 +8,12 @@ its seed and actions alone.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from r2wrap.errors import InvalidParameterError
-from r2wrap.tasks.pybullet.names import PYBULLET_LIMITS
+from r2wrap.tasks._suite import ScriptedExpert
 from r2wrap.tasks.pybullet.robot import MAX_STEP, OBS_DIM
 
 __all__ = ["PLANS", "WaypointExpert"]
@@ -97,17 +95,15 @@ PLANS: dict[str, Callable[[Vec], Vec]] = {
 }
 
 
-class WaypointExpert:
+class WaypointExpert(ScriptedExpert):
     """``obs -> action``: a PyBullet task's waypoint plan, plus optional Gaussian noise, clipped to [-1, 1].
 
     Example:
         >>> from r2wrap.tasks import make_env
         >>> env, expert = make_env("pybullet/push-button-v0", seed=0), WaypointExpert("pybullet/push-button-v0")
-        >>> obs, _ = env.reset()
-        >>> for step in range(100):
+        >>> (obs, _), terminated, truncated = env.reset(), False, False
+        >>> while not (terminated or truncated):  # the time limit ends a failure
         ...     obs, reward, terminated, truncated, info = env.step(expert(obs))
-        ...     if terminated or truncated:
-        ...         break
         >>> terminated, reward
         (True, 100.0)
 
@@ -120,24 +116,8 @@ class WaypointExpert:
         InvalidParameterError: an unknown task or a bad noise.
     """
 
-    def __init__(self, task: str, noise: float = 0.0, seed: int | None = None) -> None:
-        name = str(task).removeprefix("pybullet/")
-        if name not in PLANS:
-            raise InvalidParameterError(
-                f"unknown PyBullet task {task!r}; valid: {', '.join(f'pybullet/{n}' for n in PYBULLET_LIMITS)}"
-            )
-        if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
-            raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
-        self.task, self.noise = f"pybullet/{name}", float(noise)
-        self.plan = PLANS[name]
-        self.rng = np.random.default_rng(seed)
+    prefix, label, plans = "pybullet", "PyBullet", PLANS
 
-    def __call__(self, obs: ArrayLike) -> NDArray[np.float32]:
-        """The action for one observation, float32 in [-1, 1]."""
-        action = np.append(self.plan(np.asarray(obs, dtype=np.float64)), _CLOSED)
-        if self.noise > 0:
-            action = action + self.rng.normal(0.0, self.noise, size=action.shape)
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
-
-    def __repr__(self) -> str:
-        return f"WaypointExpert({self.task!r}, noise={self.noise})"
+    def plan_action(self, obs: ArrayLike) -> Vec:
+        """The plan's (dx, dy, dz) for one observation, with the fingers closed."""
+        return np.append(self.plan(np.asarray(obs, dtype=np.float64)), _CLOSED)

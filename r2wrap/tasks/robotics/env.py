@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from r2wrap._deps import require
 from r2wrap.bound import validate_success_reward
-from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks._suite import suite_name
 from r2wrap.tasks.mujoco_copies import from_plain_state, plain_state
 from r2wrap.tasks.robotics.names import FETCH_TASKS
 
@@ -103,9 +103,7 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
         height: int = 480,
         success_reward: float = 100.0,
     ) -> None:
-        name = str(task).removeprefix("robotics/")
-        if name not in FETCH_TASKS:
-            raise InvalidParameterError(f"`task` should be one of {sorted(FETCH_TASKS)}. Received {task!r}")
+        name = suite_name(task, "robotics", FETCH_TASKS, "Fetch")
         self.task = f"robotics/{name}"
         self.success_reward = validate_success_reward(success_reward)
         self._env: Any = _fetch_class(name)(render_mode=render_mode, width=width, height=height)

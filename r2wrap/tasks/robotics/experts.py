@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from r2wrap.errors import InvalidParameterError
+from r2wrap.tasks._suite import ScriptedExpert
 
 __all__ = ["PLANS", "FetchExpert", "pick_and_place", "push", "reach", "slide"]
 
@@ -160,7 +160,7 @@ PLANS: dict[str, Callable[[Mapping[str, Any]], Vec]] = {
 }
 
 
-class FetchExpert:
+class FetchExpert(ScriptedExpert):
     """``obs -> action``: the scripted plan of a Fetch task, plus optional Gaussian noise, clipped to [-1, 1].
 
     Note:
@@ -188,24 +188,4 @@ class FetchExpert:
         InvalidParameterError: an unknown task or a negative noise.
     """
 
-    def __init__(self, task: str, noise: float = 0.0, seed: int | None = None) -> None:
-        name = str(task).removeprefix("robotics/")
-        if name not in PLANS:
-            raise InvalidParameterError(
-                f"`task` should be one of {[f'robotics/{n}' for n in PLANS]}. Received {task!r}"
-            )
-        if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
-            raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
-        self.task, self.noise = f"robotics/{name}", float(noise)
-        self.plan = PLANS[name]
-        self.rng = np.random.default_rng(seed)
-
-    def __call__(self, obs: Mapping[str, Any]) -> NDArray[np.float32]:
-        """The action for one Dict observation, float32 in [-1, 1]."""
-        action = self.plan(obs)
-        if self.noise > 0:
-            action = action + self.rng.normal(0.0, self.noise, size=action.shape)
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
-
-    def __repr__(self) -> str:
-        return f"FetchExpert({self.task!r}, noise={self.noise})"
+    prefix, label, plans = "robotics", "Fetch", PLANS
