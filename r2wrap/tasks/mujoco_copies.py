@@ -13,6 +13,8 @@
 :func:`plain_state` and :func:`from_plain_state` copy such an env as a plain object instead: every
 attribute (``MjModel`` and ``MjData`` copy and pickle whole), modules by name, and the renderer without
 its viewers (an OpenGL context does not copy; the copy opens its own when it renders).
+:class:`HoldsSimulation` gives an r2wrap env that holds such an env in one attribute its copying,
+rendering and closing.
 """
 
 from __future__ import annotations
@@ -20,9 +22,9 @@ from __future__ import annotations
 import copy
 import importlib
 import types
-from typing import Any
+from typing import Any, ClassVar
 
-__all__ = ["from_plain_state", "plain_state"]
+__all__ = ["HoldsSimulation", "from_plain_state", "plain_state"]
 
 
 class _Module:
@@ -66,3 +68,31 @@ def from_plain_state(state: tuple[type[Any], dict[str, Any]]) -> Any:
         {name: importlib.import_module(v.name) if isinstance(v, _Module) else v for name, v in attrs.items()}
     )
     return env
+
+
+class HoldsSimulation:
+    """An env that holds a simulator's env in its attribute ``simulation_attr``: copied whole, rendered, closed.
+
+    Note:
+        A mixin before ``gymnasium.Env`` in the bases. ``__getstate__`` copies the held env with
+        :func:`plain_state` (its own ``__getstate__`` loses the simulation: the module's note), so
+        ``copy.deepcopy``, ``pickle`` and ``SubprocVecEnv`` give a copy whose simulation is the original's.
+    """
+
+    simulation_attr: ClassVar[str]
+
+    def render(self) -> Any:
+        """Render with the held env's renderer (``render_mode`` set at construction)."""
+        return getattr(self, self.simulation_attr).render()
+
+    def close(self) -> None:
+        """Close the held env (and its renderer)."""
+        getattr(self, self.simulation_attr).close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """This env's attributes, the held env's whole (:func:`plain_state`)."""
+        return {**self.__dict__, self.simulation_attr: plain_state(getattr(self, self.simulation_attr))}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`__getstate__` gave: the copy's simulation is the original's."""
+        self.__dict__.update({**state, self.simulation_attr: from_plain_state(state[self.simulation_attr])})

@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from r2wrap._deps import require
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.metaworld.names import metaworld_name
-from r2wrap.tasks.mujoco_copies import from_plain_state, plain_state
+from r2wrap.tasks.mujoco_copies import HoldsSimulation
 
 __all__ = ["MetaWorldTask"]
 
@@ -61,7 +61,7 @@ HAND, OBJECT, GOAL = slice(0, 3), slice(4, 7), slice(36, 39)
 RELATIVE_DIM = 12
 
 
-class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
+class MetaWorldTask(HoldsSimulation, gym.Env[Obs, NDArray[np.float32]]):
     """A Meta-World v3 task, goal observable, seeded through Gymnasium's API.
 
     Note:
@@ -93,6 +93,7 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         DependencyNotInstalled: Meta-World is not installed.
     """
 
+    simulation_attr = "sawyer"
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 80}  # noqa: RUF012 (as gym.Env)
 
     def __init__(
@@ -220,19 +221,3 @@ class MetaWorldTask(gym.Env[Obs, NDArray[np.float32]]):
         act = np.clip(np.asarray(action, dtype=np.float64).reshape(4), -1.0, 1.0)
         obs, reward, terminated, truncated, info = self.sawyer.step(act)
         return self.extend_observations(obs), float(reward), bool(terminated), bool(truncated), dict(info)
-
-    def render(self) -> Any:
-        """Render with the Sawyer env's renderer (``render_mode`` set at construction)."""
-        return self.sawyer.render()
-
-    def close(self) -> None:
-        """Close the Sawyer env (and its renderer)."""
-        self.sawyer.close()
-
-    def __getstate__(self) -> dict[str, Any]:
-        """This env's attributes, the Sawyer env's whole (its own ``__getstate__`` keeps ``qpos``/``qvel`` only)."""
-        return {**self.__dict__, "sawyer": plain_state(self.sawyer)}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`__getstate__` gave: the copy's simulation is the original's."""
-        self.__dict__.update({**state, "sawyer": from_plain_state(state["sawyer"])})

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from r2wrap._deps import require
 from r2wrap.bound import validate_success_reward
 from r2wrap.tasks._suite import suite_name
-from r2wrap.tasks.mujoco_copies import from_plain_state, plain_state
+from r2wrap.tasks.mujoco_copies import HoldsSimulation
 from r2wrap.tasks.robotics.names import FETCH_TASKS
 
 __all__ = ["FetchTask"]
@@ -53,7 +53,7 @@ def _fetch_class(name: str) -> Any:
     return getattr(importlib.import_module(module), attr)
 
 
-class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
+class FetchTask(HoldsSimulation, gym.Env[Obs, NDArray[np.float32]]):
     """A Gymnasium-Robotics Fetch task with Dict observations, a bool ``is_success`` and R² ``compute_reward``.
 
     Note:
@@ -93,6 +93,7 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
         DependencyNotInstalled: Gymnasium-Robotics is not installed.
     """
 
+    simulation_attr = "_env"
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 25}  # noqa: RUF012
 
     def __init__(
@@ -145,22 +146,6 @@ class FetchTask(gym.Env[Obs, NDArray[np.float32]]):
         d = np.linalg.norm(np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal), axis=-1)
         reward = np.where(d < self.distance_threshold, self.success_reward, 0.0)
         return float(reward) if reward.ndim == 0 else reward
-
-    def render(self) -> Any:
-        """Gymnasium-Robotics' render (an RGB array with ``render_mode="rgb_array"``)."""
-        return self._env.render()
-
-    def close(self) -> None:
-        """Close the MuJoCo renderer."""
-        self._env.close()
-
-    def __getstate__(self) -> dict[str, Any]:
-        """This env's attributes, Fetch's whole (its own ``__getstate__`` rebuilds a new, never reset env)."""
-        return {**self.__dict__, "_env": plain_state(self._env)}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`__getstate__` gave: the copy's simulation is the original's."""
-        self.__dict__.update({**state, "_env": from_plain_state(state["_env"])})
 
     @staticmethod
     def _copy(obs: Obs) -> Obs:
