@@ -65,6 +65,38 @@ class Scene:
         self.bodies.append(body)
         return body
 
+    def _hinged(
+        self,
+        c: Any,
+        base: tuple[int, int],
+        link: tuple[int, int],
+        *,
+        height: float,
+        mass: float,
+        offset: list[float],
+        frame: list[float],
+        joint: int,
+        axis: list[float],
+    ) -> int:
+        """A fixed base (collision, visual shapes) at ``height`` with one moving link on one ``joint``."""
+        return self._body(
+            c,
+            baseMass=0,
+            baseCollisionShapeIndex=base[0],
+            baseVisualShapeIndex=base[1],
+            basePosition=[0.5, 0.0, height],
+            linkMasses=[mass],
+            linkCollisionShapeIndices=[link[0]],
+            linkVisualShapeIndices=[link[1]],
+            linkPositions=[offset],
+            linkOrientations=[_ROT],
+            linkInertialFramePositions=[frame],
+            linkInertialFrameOrientations=[_ROT],
+            linkParentIndices=[0],
+            linkJointTypes=[joint],
+            linkJointAxis=[axis],
+        )
+
     def build(self, c: Any) -> None:
         """Create the bodies in client ``c`` (every reset; record them in :attr:`bodies`)."""
         raise NotImplementedError
@@ -118,24 +150,18 @@ class PushButton(Scene):
     HIGH = np.array([0.62, 0.20])
 
     def build(self, c: Any) -> None:
-        col, vis = self._box(c, (0.04, 0.04, 0.015), (0.3, 0.3, 0.3, 1.0))
-        cap_col, cap_vis = self._box(c, (0.022, 0.022, 0.01), (0.9, 0.1, 0.1, 1.0))
-        self.body = self._body(
+        housing = self._box(c, (0.04, 0.04, 0.015), (0.3, 0.3, 0.3, 1.0))
+        cap = self._box(c, (0.022, 0.022, 0.01), (0.9, 0.1, 0.1, 1.0))
+        self.body = self._hinged(
             c,
-            baseMass=0,
-            baseCollisionShapeIndex=col,
-            baseVisualShapeIndex=vis,
-            basePosition=[0.5, 0.0, 0.015],
-            linkMasses=[0.05],
-            linkCollisionShapeIndices=[cap_col],
-            linkVisualShapeIndices=[cap_vis],
-            linkPositions=[[0.0, 0.0, 0.025]],
-            linkOrientations=[_ROT],
-            linkInertialFramePositions=[[0.0, 0.0, 0.0]],
-            linkInertialFrameOrientations=[_ROT],
-            linkParentIndices=[0],
-            linkJointTypes=[c.JOINT_PRISMATIC],
-            linkJointAxis=[[0.0, 0.0, 1.0]],
+            housing,
+            cap,
+            height=0.015,
+            mass=0.05,
+            offset=[0.0, 0.0, 0.025],
+            frame=[0.0, 0.0, 0.0],
+            joint=c.JOINT_PRISMATIC,
+            axis=[0.0, 0.0, 1.0],
         )
         c.changeDynamics(self.body, 0, jointLowerLimit=-self.TRAVEL, jointUpperLimit=0.0)
 
@@ -169,27 +195,19 @@ class FlipSwitch(Scene):
     obs_dim = 6
 
     def build(self, c: Any) -> None:
-        col, vis = self._box(c, (0.03, 0.04, 0.02), (0.3, 0.3, 0.3, 1.0))
+        housing = self._box(c, (0.03, 0.04, 0.02), (0.3, 0.3, 0.3, 1.0))
         frame = [0.0, 0.0, self.LEVER / 2]
-        lever_col, lever_vis = self._box(
-            c, (0.008, 0.012, self.LEVER / 2), (0.9, 0.6, 0.1, 1.0), collisionFramePosition=frame
-        )
-        self.body = self._body(
+        lever = self._box(c, (0.008, 0.012, self.LEVER / 2), (0.9, 0.6, 0.1, 1.0), collisionFramePosition=frame)
+        self.body = self._hinged(
             c,
-            baseMass=0,
-            baseCollisionShapeIndex=col,
-            baseVisualShapeIndex=vis,
-            basePosition=[0.5, 0.0, 0.02],
-            linkMasses=[0.02],
-            linkCollisionShapeIndices=[lever_col],
-            linkVisualShapeIndices=[lever_vis],
-            linkPositions=[[0.0, 0.0, self.HINGE_HEIGHT - 0.02]],
-            linkOrientations=[_ROT],
-            linkInertialFramePositions=[frame],
-            linkInertialFrameOrientations=[_ROT],
-            linkParentIndices=[0],
-            linkJointTypes=[c.JOINT_REVOLUTE],
-            linkJointAxis=[[0.0, 1.0, 0.0]],
+            housing,
+            lever,
+            height=0.02,
+            mass=0.02,
+            offset=[0.0, 0.0, self.HINGE_HEIGHT - 0.02],
+            frame=frame,
+            joint=c.JOINT_REVOLUTE,
+            axis=[0.0, 1.0, 0.0],
         )
         c.changeDynamics(self.body, 0, jointLowerLimit=-self.START, jointUpperLimit=self.START)
 
