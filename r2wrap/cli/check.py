@@ -10,6 +10,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from r2wrap.cli._options import add_success_key
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["add_parser", "env_factory", "run"]
@@ -137,7 +138,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--episodes", type=int, default=5, help="episodes of random actions (default 5)")
     parser.add_argument("--max-steps", type=int, default=1000, help="longest episode checked (default 1000)")
-    parser.add_argument("--success-key", default=None, help="the info key holding success, if not success/is_success")
+    add_success_key(parser)
     parser.add_argument(
         "--expert",
         action="store_true",

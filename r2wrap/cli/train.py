@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from r2wrap.cli._options import add_assignments, add_evaluation
+from r2wrap.cli._options import add_assignments, add_evaluation, add_success_key
 from r2wrap.errors import InvalidParameterError
 
 HELP = "train a method (SAC, SAC-Demo, SAC-R², ...) on a task and write a run folder"
@@ -74,12 +74,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "set an option or learner setting (repeatable; VALUE is YAML), e.g. her=true (HER, robotics/Fetch*)",
     )
     add_assignments(p, "--env-option", "env_sets", "an option for the env maker (repeatable)")
-    p.add_argument(
-        "--success-key",
-        metavar="KEY",
-        help="your env's info key that holds success, when it is not success/is_success (a Gymnasium id or "
-        "module:Class)",
-    )
+    add_success_key(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
     return p
