@@ -7,67 +7,29 @@ same tasks (``pybullet/...``), which run at smaller budgets (``benchmarks/table1
 
 from __future__ import annotations
 
-__all__ = ["PAPER_TABLE1", "paper_cell"]
+__all__ = ["PAPER_METHODS", "PAPER_TABLE1", "paper_cell"]
 
-#: task id -> method -> (final success rate, iterations to converge). Methods by this project's names:
-#: ``demo`` SAC-Demo, ``bc`` SAC-BC, ``sail`` SAC-SAIL, ``fd`` SAC-fD, ``r2`` SAC-R².
+#: The paper's columns, in its order, by this project's method names: ``demo`` SAC-Demo, ``bc`` SAC-BC,
+#: ``sail`` SAC-SAIL, ``fd`` SAC-fD, ``r2`` SAC-R².
+PAPER_METHODS: tuple[str, ...] = ("demo", "bc", "sail", "fd", "r2")
+
+# The paper's rows as it prints them: per column, the final success rate and the thousands of
+# iterations to converge.
+_ROWS: dict[str, tuple[tuple[float, int], ...]] = {
+    "metaworld/reach-v3": ((0.90, 25), (0.95, 15), (0.90, 25), (0.95, 15), (0.90, 25)),
+    "metaworld/button-press-v3": ((0.80, 25), (1.0, 5), (0.85, 25), (0.90, 15), (0.85, 15)),
+    "metaworld/drawer-close-v3": ((1.0, 15), (1.0, 10), (1.0, 10), (1.0, 10), (1.0, 15)),
+    "metaworld/sweep-into-v3": ((0.0, 50), (0.40, 50), (0.30, 50), (0.30, 50), (0.30, 50)),
+    "pybullet/reach-target-v0": ((1.0, 95), (1.0, 95), (1.0, 90), (1.0, 70), (1.0, 70)),
+    "pybullet/push-button-v0": ((0.60, 170), (0.70, 170), (0.95, 140), (0.95, 140), (0.95, 140)),
+    "pybullet/flip-switch-v0": ((0.40, 160), (0.80, 160), (0.90, 160), (0.95, 120), (0.90, 120)),
+    "pybullet/slide-block-v0": ((0.75, 300), (0.75, 300), (0.80, 300), (0.80, 300), (0.75, 300)),
+}
+
+#: task id -> method -> (final success rate, iterations to converge), for the methods of :data:`PAPER_METHODS`.
 PAPER_TABLE1: dict[str, dict[str, tuple[float, int]]] = {
-    "metaworld/reach-v3": {
-        "demo": (0.90, 25_000),
-        "bc": (0.95, 15_000),
-        "sail": (0.90, 25_000),
-        "fd": (0.95, 15_000),
-        "r2": (0.90, 25_000),
-    },
-    "metaworld/button-press-v3": {
-        "demo": (0.80, 25_000),
-        "bc": (1.0, 5_000),
-        "sail": (0.85, 25_000),
-        "fd": (0.90, 15_000),
-        "r2": (0.85, 15_000),
-    },
-    "metaworld/drawer-close-v3": {
-        "demo": (1.0, 15_000),
-        "bc": (1.0, 10_000),
-        "sail": (1.0, 10_000),
-        "fd": (1.0, 10_000),
-        "r2": (1.0, 15_000),
-    },
-    "metaworld/sweep-into-v3": {
-        "demo": (0.0, 50_000),
-        "bc": (0.40, 50_000),
-        "sail": (0.30, 50_000),
-        "fd": (0.30, 50_000),
-        "r2": (0.30, 50_000),
-    },
-    "pybullet/reach-target-v0": {
-        "demo": (1.0, 95_000),
-        "bc": (1.0, 95_000),
-        "sail": (1.0, 90_000),
-        "fd": (1.0, 70_000),
-        "r2": (1.0, 70_000),
-    },
-    "pybullet/push-button-v0": {
-        "demo": (0.60, 170_000),
-        "bc": (0.70, 170_000),
-        "sail": (0.95, 140_000),
-        "fd": (0.95, 140_000),
-        "r2": (0.95, 140_000),
-    },
-    "pybullet/flip-switch-v0": {
-        "demo": (0.40, 160_000),
-        "bc": (0.80, 160_000),
-        "sail": (0.90, 160_000),
-        "fd": (0.95, 120_000),
-        "r2": (0.90, 120_000),
-    },
-    "pybullet/slide-block-v0": {
-        "demo": (0.75, 300_000),
-        "bc": (0.75, 300_000),
-        "sail": (0.80, 300_000),
-        "fd": (0.80, 300_000),
-        "r2": (0.75, 300_000),
-    },
+    task: {method: (final, k * 1000) for method, (final, k) in zip(PAPER_METHODS, row, strict=True)}
+    for task, row in _ROWS.items()
 }
 
 
