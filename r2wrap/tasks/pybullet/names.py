@@ -9,12 +9,9 @@ __all__ = ["PYBULLET_LIMITS"]
 #: Steps before the time limit truncates an episode: 100, as the paper's RLBench episodes. The
 #: scripted experts' longest successes over 100 seeds are 21, 23, 28 and 74 steps
 #: (datasets/pybullet_experts.py).
-PYBULLET_LIMITS: dict[str, int] = {
-    "reach-target-v0": 100,
-    "push-button-v0": 100,
-    "flip-switch-v0": 100,
-    "slide-block-v0": 100,
-}
+PYBULLET_LIMITS: dict[str, int] = dict.fromkeys(
+    ("reach-target-v0", "push-button-v0", "flip-switch-v0", "slide-block-v0"), 100
+)
 
 
 def __getattr__(name: str) -> Any:
