@@ -4,11 +4,12 @@ Run: ``.venv/bin/python benchmarks/throughput.py`` (about 15 minutes on 2 idle c
 is built with :func:`r2wrap.baselines.build` on Meta-World reach-v3 (the ``best`` recipe's env
 options) with the shipped demonstrations, at the shared settings ([64, 64] networks, batch 64) and
 one torch thread; ``learn(100)`` (SB3's ``learning_starts`` random steps, IBRL's BC pretraining,
-not timed) is followed by ``learn(1200)``, timed: every one of those steps trains. The methods take
-turns within each round, and the rounds repeat (3 by default), so a change in the machine's speed
-hits them alike; each ratio is a method's steps per second over plain SB3 SAC's (``sac``, which
-``build`` makes as SB3's own ``SAC``) in the same round, and the table gives the median over the
-rounds. ``bconly`` takes no env step: its rate is BC updates per second.
+not timed) is followed by 1200 timed steps, every one of which trains. In each round (3 by
+default, fresh models each) the methods take turns in slices of 100 steps, so a change in the
+machine's speed reaches them alike; each ratio is a method's steps per second over plain SB3
+SAC's (``sac``, which ``build`` makes as SB3's own ``SAC``) in the same round, and the table gives
+the median over the rounds (and, steadier on a shared machine, the median ratio over all slices).
+``bconly`` takes no env step: its rate is BC updates per second.
 
 The wall-clock rate is what a run sees; the CPU-time rate (this process's CPU seconds) moves less
 when other processes share the cores. Writes ``benchmarks/results/throughput.json`` (with the
@@ -63,7 +64,7 @@ def code_commit() -> dict[str, Any]:
 
 
 class Bench:
-    """Builds and times one method on the task (env and demonstrations made once)."""
+    """Builds every method on the task (env and demonstrations loaded once) and times their training."""
 
     def __init__(self, task: str, demos: str, warmup: int, steps: int, seed: int = 0) -> None:
         import r2wrap
@@ -79,7 +80,8 @@ class Bench:
     def hyper(self, method: str) -> dict[str, Any]:
         return {"net_arch": [64, 64], "batch_size": 64, "learning_starts": self.warmup}
 
-    def run(self, method: str) -> dict[str, float]:
+    def build(self, method: str) -> tuple[Any, list[Any]]:
+        """``method`` built and through its untimed warm-up (``learn(warmup)``)."""
         import r2wrap
         from r2wrap.baselines import build
 
@@ -87,43 +89,79 @@ class Bench:
         demos = None if method == "sac" else self.demos
         model, callbacks = build(method, env, demos=demos, seed=self.seed, hyper=self.hyper(method))
         model.learn(self.warmup, callback=callbacks or None)
+        return model, callbacks
+
+    @staticmethod
+    def time_steps(model: Any, callbacks: list[Any], steps: int) -> tuple[float, float]:
+        """Wall and CPU seconds of ``learn(steps)`` going on from where the model is."""
         wall, cpu = time.perf_counter(), time.process_time()
-        model.learn(self.steps, callback=callbacks or None, reset_num_timesteps=False)
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        env.close()
-        return {"steps_per_s": self.steps / wall, "steps_per_cpu_s": self.steps / cpu}
+        model.learn(steps, callback=callbacks or None, reset_num_timesteps=False)
+        return time.perf_counter() - wall, time.process_time() - cpu
 
 
-def measure(bench: Bench, methods: tuple[str, ...], rounds: int) -> dict[str, Any]:
-    """``rounds`` rounds of every method in turn; each round's rates and ratios to ``sac``."""
-    per_round: list[dict[str, dict[str, float]]] = []
+def measure(bench: Bench, methods: tuple[str, ...], rounds: int, slices: int) -> dict[str, Any]:
+    """``rounds`` rounds in which every method makes ``bench.steps`` steps, in ``slices`` interleaved slices.
+
+    Within a round the methods take turns slice by slice (``sac`` 100 steps, ``demo`` 100 steps, ...,
+    then the next slice, each starting one method further on), so each method's steps are spread
+    over the whole round and a change of the machine's speed during the round reaches every method
+    alike. Each round gets fresh models. A round's ratio is its total time's; ``slice_ratio`` is the
+    median over every slice of every round (slice time of ``sac`` over the method's), which a burst
+    of other work on the machine moves less.
+    """
+    per_round: list[dict[str, Any]] = []
+    sizes = [bench.steps // slices + (i < bench.steps % slices) for i in range(slices)]
+    slice_ratios: dict[str, list[float]] = {m: [] for m in methods}
     for r in range(rounds):
-        this: dict[str, dict[str, float]] = {}
-        for method in methods:
-            this[method] = bench.run(method)
-            progress(f"round {r + 1}/{rounds} {method}: {this[method]['steps_per_s']:.1f} steps/s")
-        for rates in this.values():
-            rates["ratio"] = rates["steps_per_s"] / this["sac"]["steps_per_s"]
-            rates["cpu_ratio"] = rates["steps_per_cpu_s"] / this["sac"]["steps_per_cpu_s"]
+        models = {m: bench.build(m) for m in methods}
+        spent = {m: [0.0, 0.0] for m in methods}
+        load = os.getloadavg()[0]
+        for i, size in enumerate(sizes):
+            order = methods[i % len(methods) :] + methods[: i % len(methods)]
+            wall_of: dict[str, float] = {}
+            for m in order:
+                model, callbacks = models[m]
+                wall, cpu = bench.time_steps(model, callbacks, size)
+                spent[m][0] += wall
+                spent[m][1] += cpu
+                wall_of[m] = wall
+            for m in methods:
+                slice_ratios[m].append(wall_of["sac"] / wall_of[m])
+        this: dict[str, Any] = {
+            m: {"steps_per_s": bench.steps / wall, "steps_per_cpu_s": bench.steps / cpu}
+            for m, (wall, cpu) in spent.items()
+        }
+        for m in methods:
+            this[m]["ratio"] = this[m]["steps_per_s"] / this["sac"]["steps_per_s"]
+            this[m]["cpu_ratio"] = this[m]["steps_per_cpu_s"] / this["sac"]["steps_per_cpu_s"]
+        this["load_average_1min"] = {"start": load, "end": os.getloadavg()[0]}
         per_round.append(this)
+        progress(
+            f"round {r + 1}/{rounds}: "
+            + ", ".join(f"{m} {this[m]['ratio']:.2f}x" for m in methods if m != "sac")
+            + f" (load {load:.1f})"
+        )
+        for model, _ in models.values():
+            model.env.close()
     summary = {
-        m: {k: statistics.median(r[m][k] for r in per_round) for k in per_round[0][m]} | {"target": TARGETS.get(m)}
+        m: {k: statistics.median(r[m][k] for r in per_round) for k in per_round[0][m]}
+        | {"slice_ratio": statistics.median(slice_ratios[m]), "target": TARGETS.get(m)}
         for m in methods
     }
-    return {"summary": summary, "rounds": per_round}
+    return {"summary": summary, "rounds": per_round, "slice_ratios": slice_ratios}
 
 
 def table(summary: dict[str, dict[str, Any]]) -> str:
     lines = [
-        "| method | steps/s | × SB3 SAC | steps/CPU-s | × SB3 SAC (CPU) | target |",
-        "|---|---|---|---|---|---|",
+        "| method | steps/s | × SB3 SAC | × SB3 SAC (slices) | steps/CPU-s | × SB3 SAC (CPU) | target |",
+        "|---|---|---|---|---|---|---|",
     ]
     for m, s in summary.items():
         target = f"≥ {s['target']:.2f}×" if s.get("target") else ""
         name = f"{m} (BC updates)" if m == "bconly" else m
         lines.append(
-            f"| {name} | {s['steps_per_s']:.1f} | {s['ratio']:.2f}× | {s['steps_per_cpu_s']:.1f} "
-            f"| {s['cpu_ratio']:.2f}× | {target} |"
+            f"| {name} | {s['steps_per_s']:.1f} | {s['ratio']:.2f}× | {s['slice_ratio']:.2f}× "
+            f"| {s['steps_per_cpu_s']:.1f} | {s['cpu_ratio']:.2f}× | {target} |"
         )
     return "\n".join(lines)
 
@@ -134,6 +172,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=1200, help="timed env steps per method and round")
     parser.add_argument("--warmup", type=int, default=100, help="untimed steps first (SB3's learning_starts)")
+    parser.add_argument("--slices", type=int, default=12, help="the timed steps come in this many interleaved slices")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--quick", action="store_true", help="a short smoke run (numbers not meaningful)")
@@ -148,14 +187,21 @@ def main() -> None:
     rounds, steps, warmup = (1, 60, 20) if args.quick else (args.rounds, args.steps, args.warmup)
     load_before = os.getloadavg()
     bench = Bench(TASK, DEMOS, warmup, steps)
-    result = measure(bench, methods, rounds)
+    result = measure(bench, methods, rounds, 2 if args.quick else args.slices)
     progress("done")
     import stable_baselines3
 
     out = {
         "task": TASK,
         "demos": DEMOS,
-        "settings": {"net_arch": [64, 64], "batch_size": 64, "warmup": warmup, "steps": steps, "rounds": rounds},
+        "settings": {
+            "net_arch": [64, 64],
+            "batch_size": 64,
+            "warmup": warmup,
+            "steps": steps,
+            "rounds": rounds,
+            "slices": args.slices,
+        },
         "torch_threads": args.threads,
         **code_commit(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S %z"),
