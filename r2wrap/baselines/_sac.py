@@ -28,7 +28,7 @@ from torch.nn import functional as F
 
 from r2wrap.transitions import Transitions
 
-__all__ = ["Batch", "HookedSAC", "sample_actions", "soft_td_target"]
+__all__ = ["Batch", "HookedSAC", "sample_actions", "soft_td_target", "td_loss"]
 
 
 class Batch(NamedTuple):
@@ -79,6 +79,27 @@ def cat_batches(online: Batch, demo: Batch) -> Batch:
         [th.zeros(len(online.rewards), 1, dtype=th.bool), th.ones(len(demo.rewards), 1, dtype=th.bool)]
     ).to(device)
     return Batch._make([*fields, is_demo])
+
+
+def td_loss(current_q: tuple[th.Tensor, ...], target: th.Tensor) -> th.Tensor:
+    """SB3's critic loss ``0.5 · Σ_j MSE(Q_j(s, a), y)`` over the critics' (B, 1) values.
+
+    Note:
+        With more than two critics the squared errors of all of them are one stacked computation
+        instead of one ``mse_loss`` call (and backward node) per critic, most of a 10-critic loss's
+        cost. The gradients are SB3's bit for bit (each is ``Q_j − y`` times the same power of two
+        in both forms); the loss value may differ in its last bit (the sum over the critics is
+        taken in another order).
+
+    Example:
+        >>> y = th.tensor([[1.0], [2.0]])
+        >>> qs = tuple(th.tensor([[1.0 + j], [2.0]]) for j in range(3))
+        >>> float(td_loss(qs, y)), float(td_loss(qs[:2], y))  # 0.5 · (0 + 1/2 + 4/2), 0.5 · (0 + 1/2)
+        (1.25, 0.25)
+    """
+    if len(current_q) <= 2:
+        return 0.5 * sum(F.mse_loss(q, target) for q in current_q)  # type: ignore[return-value]
+    return 0.5 * ((th.stack(current_q) - target) ** 2).mean(dim=(1, 2)).sum()
 
 
 def soft_td_target(
@@ -317,10 +338,19 @@ class HookedSAC(SAC):
             return self.ent_coef_tensor
         # Detached so the other losses leave it alone (rail-berkeley/softlearning#60), as SB3.
         ent_coef = th.exp(self.log_ent_coef.detach())
-        loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()  # type: ignore[operator]
-        self._log("ent_coef_loss", loss.item())
+        c = (log_prob + self.target_entropy).detach()  # type: ignore[operator]
         self.ent_coef_optimizer.zero_grad()
-        loss.backward()
+        if c.dim() == 2 and self.log_ent_coef.shape == (1,):
+            with th.no_grad():
+                loss = -(self.log_ent_coef * c).mean()
+            # The gradient of −mean(θ·c) as autograd computes it (−1/B, times c, summed over the
+            # batch: the same operations, so the same bits) without its engine, which costs more
+            # than the rest of this update of one number.
+            self.log_ent_coef.grad = ((th.full_like(c, -1.0) / c.numel()) * c).sum(0)
+        else:
+            loss = -(self.log_ent_coef * c).mean()
+            loss.backward()
+        self._log("ent_coef_loss", loss.item())
         self.ent_coef_optimizer.step()
         return ent_coef
 
@@ -387,8 +417,8 @@ class HookedSAC(SAC):
                 self._target_values = self._prepare_targets(batch, ent_coef)
                 target = self._critic_target(batch, ent_coef)
             current_q = self.critic(batch.observations, batch.actions)
-            loss = 0.5 * sum(F.mse_loss(q, target) for q in current_q)
-            self._log("critic_td1_loss", loss.item())  # type: ignore[union-attr]
+            loss = td_loss(current_q, target)
+            self._log("critic_td1_loss", loss.item())
             extras = self._extra_critic_losses(batch, current_q, ent_coef)
         finally:
             self._target_values = self._policy_params = None

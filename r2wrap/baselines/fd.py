@@ -5,10 +5,9 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import torch as th
-from torch.nn import functional as F
 
 from r2wrap.baselines._buffers import NStepPairReplayBuffer
-from r2wrap.baselines._sac import Batch, HookedSAC
+from r2wrap.baselines._sac import Batch, HookedSAC, td_loss
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["SACfD"]
@@ -83,6 +82,6 @@ class SACfD(HookedSAC):
             return out
         with th.no_grad():
             target = self._nstep_target(batch, ent_coef)
-        loss = 0.5 * sum(F.mse_loss(q, target) for q in current_q)
-        self._log("nstep_loss", loss.item())  # type: ignore[union-attr]
-        return {**out, "nstep_term": self.lambda_n * loss}  # type: ignore[dict-item]
+        loss = td_loss(current_q, target)
+        self._log("nstep_loss", loss.item())
+        return {**out, "nstep_term": self.lambda_n * loss}
