@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import math
 import warnings
 
-import numpy as np
-
-from r2wrap.errors import BonusAboveBoundError, InvalidParameterError, UndiscountedBoundWarning
+from r2wrap._validate import check_int, check_interval, check_number
+from r2wrap.errors import BonusAboveBoundError, UndiscountedBoundWarning
 
 __all__ = [
     "check_bonus",
@@ -24,36 +22,22 @@ __all__ = [
 _REL_TOL = 1e-9
 
 
-_NUMBER = (int, float, np.integer, np.floating)
-
-
 def validate_horizon(horizon: object) -> int:
-    """Return ``horizon`` (L) as an int, or raise :class:`InvalidParameterError` if it is not ≥ 1."""
-    if isinstance(horizon, bool | np.bool_) or not isinstance(horizon, _NUMBER) or not math.isfinite(horizon):
-        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
-    if horizon != int(horizon):
-        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
-    if horizon < 1:
-        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
-    return int(horizon)
+    """Return ``horizon`` (L, the number of steps before a success that get the bonus) as an int ≥ 1.
+
+    A float that is a whole number (``5.0``, as a YAML file may give) is taken too.
+    """
+    return check_int("horizon", horizon, symbol="L", whole_floats=True)
 
 
 def validate_success_reward(success_reward: object) -> float:
     """Return ``success_reward`` (R) as a float, or raise if it is not a finite number > 0."""
-    if isinstance(success_reward, bool | np.bool_) or not isinstance(success_reward, _NUMBER):
-        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
-    if not math.isfinite(success_reward) or success_reward <= 0:
-        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
-    return float(success_reward)
+    return check_number("success_reward", success_reward, strict=True, symbol="R")
 
 
 def validate_gamma(gamma: object) -> float | None:
     """Return ``gamma`` as a float (None stays None), or raise if it is outside (0, 1]."""
-    if gamma is None:
-        return None
-    if isinstance(gamma, bool | np.bool_) or not isinstance(gamma, _NUMBER) or not 0 < gamma <= 1:
-        raise InvalidParameterError(f"`gamma` should be in the interval (0, 1]. Received {gamma!r}")
-    return float(gamma)
+    return None if gamma is None else check_interval("gamma", gamma, 0, 1, closed="(]")
 
 
 def max_bonus(success_reward: float, horizon: int, gamma: float | None = None) -> float:
@@ -118,9 +102,7 @@ def no_delay_bonus(success_reward: float, gamma: float) -> float:
         InvalidParameterError: R ≤ 0, or γ not in (0, 1].
     """
     r = validate_success_reward(success_reward)
-    g = validate_gamma(gamma)
-    if g is None:
-        raise InvalidParameterError("`gamma` should be in the interval (0, 1]. Received None")
+    g = check_interval("gamma", gamma, 0, 1, closed="(]")
     return r * (1.0 - g)
 
 
@@ -200,6 +182,4 @@ def check_bonus(
 
 def validate_bonus(bonus: object) -> float:
     """Return ``bonus`` (b) as a float, or raise if it is negative or not finite."""
-    if isinstance(bonus, bool | np.bool_) or not isinstance(bonus, _NUMBER) or not math.isfinite(bonus) or bonus < 0:
-        raise InvalidParameterError(f"`bonus` (b) should be a finite number >= 0. Received {bonus!r}")
-    return float(bonus)
+    return check_number("bonus", bonus, symbol="b")

@@ -6,18 +6,11 @@ from collections import deque
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-import numpy as np
-
+from r2wrap._validate import check_int, check_interval
 from r2wrap.bound import check_bonus, validate_bonus, validate_gamma
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["BonusSchedule"]
-
-
-def _positive_int(name: str, value: object, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise InvalidParameterError(f"`{name}` should be an integer >= {minimum}. Received {value!r}")
-    return int(value)
 
 
 class BonusSchedule:
@@ -92,12 +85,10 @@ class BonusSchedule:
             self.bonus = check_bonus(bonus, success_reward, horizon, gamma, allow_above_bound=allow_above_bound)
         else:
             self.bonus = validate_bonus(bonus)
-        self.window = _positive_int("window", window)
-        self.patience = _positive_int("patience", patience)
-        self.decay_episodes = _positive_int("decay_episodes", decay_episodes)
-        if not 0 <= min_improvement < 1:
-            raise InvalidParameterError(f"`min_improvement` should be in [0, 1). Received {min_improvement!r}")
-        self.min_improvement = float(min_improvement)
+        self.window = check_int("window", window)
+        self.patience = check_int("patience", patience)
+        self.decay_episodes = check_int("decay_episodes", decay_episodes)
+        self.min_improvement = check_interval("min_improvement", min_improvement, 0, 1, closed="[)")
         self.adaptive = bool(adaptive)
         self.decay = bool(decay)
         self._recent: deque[bool] = deque(maxlen=self.window)
@@ -169,10 +160,10 @@ class BonusSchedule:
         """Restore a state written by :meth:`state_dict`."""
         try:
             self.bonus = validate_bonus(state["bonus"])
-            self.window = _positive_int("window", state["window"])
+            self.window = check_int("window", state["window"])
             self.adaptive, self.decay = bool(state["adaptive"]), bool(state["decay"])
-            self.patience = _positive_int("patience", state["patience"])
-            self.decay_episodes = _positive_int("decay_episodes", state["decay_episodes"])
+            self.patience = check_int("patience", state["patience"])
+            self.decay_episodes = check_int("decay_episodes", state["decay_episodes"])
             self.min_improvement = float(state["min_improvement"])
             self._recent = deque((bool(x) for x in state["recent"]), maxlen=self.window)
             self._successes_in_window = sum(self._recent)

@@ -39,10 +39,10 @@ def test_opt_out_warns() -> None:
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        ((0.0, 5, 0.95), r"`success_reward` \(R\) should be a number > 0. Received 0.0"),
+        ((0.0, 5, 0.95), r"`success_reward` \(R\) should be a finite number > 0. Received 0.0"),
         ((-1.0, 5, None), r"Received -1.0"),
         ((100.0, 0, 0.95), r"`horizon` \(L\) should be an integer >= 1. Received 0"),
-        ((100.0, 5, 0.0), r"`gamma` should be in the interval \(0, 1\]. Received 0.0"),
+        ((100.0, 5, 0.0), r"`gamma` should be a number in \(0, 1\]. Received 0.0"),
         ((100.0, 5, 1.5), r"Received 1.5"),
     ],
 )

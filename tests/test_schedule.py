@@ -90,7 +90,7 @@ def test_bound_checked_when_r_and_l_given() -> None:
         ({"window": 0}, r"`window` should be an integer >= 1. Received 0"),
         ({"patience": 0}, r"`patience` should be an integer >= 1. Received 0"),
         ({"decay_episodes": -3}, r"`decay_episodes` should be an integer >= 1. Received -3"),
-        ({"min_improvement": 1.5}, r"`min_improvement` should be in \[0, 1\). Received 1.5"),
+        ({"min_improvement": 1.5}, r"`min_improvement` should be a number in \[0, 1\). Received 1.5"),
     ],
 )
 def test_bad_inputs(kwargs: dict, match: str) -> None:

@@ -344,7 +344,7 @@ def test_bad_batch_raises_and_writes_nothing(edit, match: str) -> None:  # type:
     ("kwargs", "match"),
     [
         (dict(gamma=None), "`gamma` is required"),
-        (dict(gamma=1.5), "`gamma` should be in the interval"),
+        (dict(gamma=1.5), "`gamma` should be a number in"),
         (dict(capacity=None), "one of `capacity`"),
         (dict(capacity=0), "`capacity` should be an integer >= 1"),
         (dict(demo_fraction=1.5), "`demo_fraction` should be a number in"),

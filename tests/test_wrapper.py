@@ -126,11 +126,11 @@ def test_inside_gymnasium_vector_env() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"success_reward": 0.0}, r"`success_reward` \(R\) should be a number > 0. Received 0.0"),
+        ({"success_reward": 0.0}, r"`success_reward` \(R\) should be a finite number > 0. Received 0.0"),
         ({"horizon": 0}, r"`horizon` \(L\) should be an integer >= 1. Received 0"),
         ({"bonus": -2.0}, r"`bonus` \(b\) should be a finite number >= 0. Received -2.0"),
         ({"bonus": 30.0, "gamma": 0.95}, r"above the bound of eq. \(1\), 17.1025"),
-        ({"gamma": 2.0}, r"`gamma` should be in the interval \(0, 1\]. Received 2.0"),
+        ({"gamma": 2.0}, r"`gamma` should be a number in \(0, 1\]. Received 2.0"),
         ({"mode": "x"}, r"`mode` should be one of"),
         ({"success_fn": 3}, r"`success_fn` should be callable or an import path 'module:function'. Received 3"),
     ],
