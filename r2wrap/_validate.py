@@ -92,7 +92,7 @@ def check_optional_int(name: str, value: object, minimum: int = 1) -> int | None
     if value is None:
         return None
     if not is_int(value, minimum):
-        raise InvalidParameterError(f"`{name}` should be an integer >= {minimum} or None. Received {value!r}")
+        raise InvalidParameterError(f"`{name}` should be None or an integer >= {minimum}. Received {value!r}")
     return int(value)  # type: ignore[call-overload]
 
 
@@ -170,7 +170,7 @@ def check_fraction(name: str, value: object) -> float:
 
 
 def check_flag(name: str, value: object, *, yaml: bool = False) -> bool:
-    """``value`` if it is a bool (``0``, ``1`` or ``"yes"`` are refused: they are most often a slip).
+    """``value`` as a ``bool`` if it is one (numpy's too); ``0``, ``1`` or ``"yes"`` are refused, most often a slip.
 
     Args:
         name: the argument's name.
@@ -180,7 +180,7 @@ def check_flag(name: str, value: object, *, yaml: bool = False) -> bool:
     Raises:
         InvalidParameterError: anything but True or False.
     """
-    if not isinstance(value, bool):
+    if not isinstance(value, bool | np.bool_):
         words = "true or false" if yaml else "True or False"
         raise InvalidParameterError(f"`{name}` should be {words}. Received {value!r}")
-    return value
+    return bool(value)

@@ -9,6 +9,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
+from r2wrap._validate import check_flag
 from r2wrap.bound import default_bonus, max_bonus, validate_gamma, validate_horizon, validate_success_reward
 from r2wrap.episodes import EpisodeEnd, episode_end, make_schedule
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
@@ -241,9 +242,9 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
             bonus = max_bonus(self.success_reward, self.horizon)
         # only an explicit True reaches make_schedule, which refuses it beside a learner's schedule
         # (that schedule was checked, or not, where it was built)
-        if not isinstance(allow_above_bound, bool | np.bool_):
-            raise InvalidParameterError(f"`allow_above_bound` should be True or False. Received {allow_above_bound!r}")
-        above: dict[str, Any] = {"allow_above_bound": True} if allow_above_bound else {}
+        above: dict[str, Any] = (
+            {"allow_above_bound": True} if check_flag("allow_above_bound", allow_above_bound) else {}
+        )
         self.schedule = make_schedule(shared, bonus, self.horizon, self.success_reward, gamma, **above)
         self._rewards: list[float] = []
 

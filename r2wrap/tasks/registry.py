@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks._suite import Suite, check_expert_version, unknown_task
 from r2wrap.tasks.metaworld import METAWORLD
@@ -190,9 +191,7 @@ def make_env(task: str, seed: int | None = None, **options: Any) -> gym.Env[Any,
         )
     env_kwargs = {k: v for k, v in options.items() if k in env_options}
     wrapper_kwargs = {k: v for k, v in options.items() if k in WRAPPER_OPTIONS}
-    steps = env_kwargs.setdefault("max_episode_steps", episode_limit(name))
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise InvalidParameterError(f"`max_episode_steps` should be an integer >= 1. Received {steps!r}")
+    check_int("max_episode_steps", env_kwargs.setdefault("max_episode_steps", episode_limit(name)))
     register_tasks()
     env = RewardRelabelWrapper(gym.make(gym_id(name), **env_kwargs), **wrapper_kwargs)
     env.unwrapped.seed_next_reset(seed)  # type: ignore[attr-defined]

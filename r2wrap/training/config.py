@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from r2wrap._deps import require
+from r2wrap._validate import check_flag, check_int
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["EVAL_SEED_OFFSET", "TrainConfig", "load_yaml", "parse_assignment"]
@@ -116,23 +117,22 @@ class TrainConfig:
         if self.demos is not None and (not isinstance(self.demos, str) or not self.demos):
             raise InvalidParameterError(f"`demos` should be a dataset id or None. Received {self.demos!r}")
         if self.demo_episodes is not None:
-            _int("demo_episodes", self.demo_episodes, 1)
-        _int("steps", self.steps, 1)
-        _int("seed", self.seed, 0)
-        _int("eval_every", self.eval_every, 1)
-        _int("eval_episodes", self.eval_episodes, 1)
-        _int("checkpoint_every", self.checkpoint_every, 0)
-        _int("threads", self.threads, 0)
+            check_int("demo_episodes", self.demo_episodes, 1)
+        check_int("steps", self.steps, 1)
+        check_int("seed", self.seed, 0)
+        check_int("eval_every", self.eval_every, 1)
+        check_int("eval_episodes", self.eval_episodes, 1)
+        check_int("checkpoint_every", self.checkpoint_every, 0)
+        check_int("threads", self.threads, 0)
         if self.eval_seed is not None:
-            _int("eval_seed", self.eval_seed, 0)
+            check_int("eval_seed", self.eval_seed, 0)
         if self.run_dir is not None and not isinstance(self.run_dir, str | Path):
             raise InvalidParameterError(f"`run_dir` should be a path. Received {self.run_dir!r}")
         for name in ("hyper", "env_options"):
             value = getattr(self, name)
             if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
                 raise InvalidParameterError(f"`{name}` should be a mapping of names to values. Received {value!r}")
-        if not isinstance(self.progress, bool):
-            raise InvalidParameterError(f"`progress` should be true or false. Received {self.progress!r}")
+        check_flag("progress", self.progress, yaml=True)
         self._validate_names()
 
     def _validate_names(self) -> None:
@@ -212,12 +212,6 @@ def _dataset_hint(task: str) -> str:
     if shipped is not None:
         return f"e.g. the task's shipped expert dataset: `--demos {shipped}`"
     return "from `r2wrap datasets list` (or build one with `r2wrap datasets build TASK`)"
-
-
-def _int(name: str, value: object, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise InvalidParameterError(f"`{name}` should be an integer >= {minimum}. Received {value!r}")
-    return value
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:

@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from r2wrap._deps import require
+from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError
 from r2wrap.training.rng import preserved_global_rng
 
@@ -126,9 +127,7 @@ class SuccessEvalCallback(BaseCallback):
         at_start: bool = True,
     ) -> None:
         super().__init__()
-        if every < 1 or episodes < 1:
-            raise InvalidParameterError(f"`every` and `episodes` should be >= 1. Received {every!r}, {episodes!r}")
-        self.make_env, self.every, self.episodes = make_env, int(every), int(episodes)
+        self.make_env, self.every, self.episodes = make_env, check_int("every", every), check_int("episodes", episodes)
         self.history: list[dict[str, Any]] = [] if history is None else history
         self.extra, self.on_eval, self.at_start = extra, on_eval, at_start
 

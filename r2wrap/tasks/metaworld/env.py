@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from r2wrap._deps import require
+from r2wrap._validate import check_flag, check_optional_int
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.metaworld.names import metaworld_name
 from r2wrap.tasks.mujoco_copies import HoldsSimulation
@@ -109,17 +110,12 @@ class MetaWorldTask(HoldsSimulation, gym.Env[Obs, NDArray[np.float32]]):
         height: int = 480,
     ) -> None:
         name = metaworld_name(task)
-        if num_goals is not None and (isinstance(num_goals, bool) or not isinstance(num_goals, int) or num_goals < 1):
-            raise InvalidParameterError(f"`num_goals` should be None or an integer >= 1. Received {num_goals!r}")
-        if goal_seed is not None:
-            if isinstance(goal_seed, bool) or not isinstance(goal_seed, int) or goal_seed < 0:
-                raise InvalidParameterError(f"`goal_seed` should be None or an integer >= 0. Received {goal_seed!r}")
-            if num_goals is None:
-                raise InvalidParameterError(
-                    f"`goal_seed` ({goal_seed}) needs `num_goals`: with num_goals=None every reset draws a fresh goal"
-                )
-        if not isinstance(relative_features, bool):
-            raise InvalidParameterError(f"`relative_features` should be true or false. Received {relative_features!r}")
+        check_optional_int("num_goals", num_goals)
+        if check_optional_int("goal_seed", goal_seed, 0) is not None and num_goals is None:
+            raise InvalidParameterError(
+                f"`goal_seed` ({goal_seed}) needs `num_goals`: with num_goals=None every reset draws a fresh goal"
+            )
+        check_flag("relative_features", relative_features, yaml=True)
         env_dict = require("metaworld.env_dict")
         sawyer = env_dict.ALL_V3_ENVIRONMENTS[name](
             render_mode=render_mode, camera_name=camera_name, camera_id=camera_id, width=width, height=height
