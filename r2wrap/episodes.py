@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from r2wrap._validate import check_int
 from r2wrap.bound import default_bonus, validate_horizon
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
@@ -270,9 +271,7 @@ class EpisodeRelabeler:
         gamma: float | None = None,
         **schedule_kwargs: Any,
     ) -> None:
-        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
-            raise InvalidParameterError(f"`n_envs` should be an integer >= 1. Received {n_envs!r}")
-        self.n_envs = n_envs
+        self.n_envs = check_int("n_envs", n_envs)
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
         self.schedule = make_schedule(

@@ -11,6 +11,7 @@ import multiprocessing
 import os
 from typing import Any, Protocol
 
+from r2wrap._validate import check_optional_int
 from r2wrap.errors import DependencyNotInstalled, InvalidParameterError
 
 __all__ = ["EXECUTORS", "Executor", "LocalExecutor", "RayExecutor", "make_executor"]
@@ -183,8 +184,7 @@ def make_executor(kind: str, jobs: int | None, address: str | None = None) -> Ex
     """
     if kind not in EXECUTORS:
         raise InvalidParameterError(f"`--executor` should be one of {EXECUTORS}. Received {kind!r}")
-    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
-        raise InvalidParameterError(f"`--jobs` should be an integer >= 1. Received {jobs!r}")
+    check_optional_int("--jobs", jobs)
     if kind == "local":
         if address is not None:
             raise InvalidParameterError("`--address` is for `--executor ray`; the local executor takes none")

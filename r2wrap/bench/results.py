@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from r2wrap._validate import check_int, check_number
 from r2wrap.errors import InvalidParameterError
 
 __all__ = [
@@ -84,10 +85,8 @@ def iterations_to_converge(
         raise InvalidParameterError(
             f"`steps` and `rates` should have the same length >= 1. Received {s.size} and {r.size}"
         )
-    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
-        raise InvalidParameterError(f"`window` should be an integer >= 1. Received {window!r}")
-    if not np.isfinite(tol) or tol < 0:
-        raise InvalidParameterError(f"`tol` should be a finite number >= 0. Received {tol!r}")
+    check_int("window", window)
+    check_number("tol", tol)
     csum = np.concatenate([[0.0], np.cumsum(r)])
     idx = np.arange(r.size)
     lo = np.maximum(0, idx - window + 1)

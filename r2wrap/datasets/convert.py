@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from r2wrap._validate import check_flag
 from r2wrap.bound import check_bonus, default_bonus, validate_horizon, validate_success_reward
 from r2wrap.episodes import EpisodeEnd, episode_ends
 from r2wrap.errors import InvalidParameterError
@@ -191,8 +192,7 @@ def to_transitions(
     """
     n = validate_horizon(horizon)
     m = validate_mode(mode)
-    if not isinstance(verify, bool):
-        raise InvalidParameterError(f"`verify` should be True or False. Received {verify!r}")
+    check_flag("verify", verify)
     episodes, dataset_reward = _episodes(dataset_or_episodes, verify)
     if not episodes:
         raise InvalidParameterError("`dataset_or_episodes` holds no episodes")

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import math
 import re
 
+from r2wrap._validate import check_number
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks.registry import resolve_task
 
@@ -52,9 +52,8 @@ def dataset_id(task: str, noise: float = 0.0, version: int = 0) -> str:
         InvalidParameterError: an unknown task or a negative noise.
     """
     suite, name = resolve_task(task).split("/", 1)
-    if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
-        raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
-    tag = f"-noise{_noise_tag(float(noise))}" if noise > 0 else ""
+    sigma = check_number("noise", noise)
+    tag = f"-noise{_noise_tag(sigma)}" if sigma > 0 else ""
     return f"r2wrap/{suite}-{name}/expert{tag}-v{int(version)}"
 
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from r2wrap._deps import require
+from r2wrap._validate import check_flag
 from r2wrap.datasets.digest import content_digest, file_sha256, read_checksums
 from r2wrap.datasets.location import dataset_dir, in_clone, list_dataset_ids, search_locations
 from r2wrap.errors import CorruptDatasetError, InvalidParameterError
@@ -152,8 +153,7 @@ def load(dataset_id: str, *, verify: bool = True) -> Any:
         CorruptDatasetError: the files are there but unreadable, or their arrays differ from the
             digest (the message names the file and both digests).
     """
-    if not isinstance(verify, bool):
-        raise InvalidParameterError(f"`verify` should be True or False. Received {verify!r}")
+    check_flag("verify", verify)
     folder = dataset_dir(str(dataset_id))
     if folder is None:
         raise not_found_error(str(dataset_id))

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer, ReplayBuffer
 
+from r2wrap._validate import check_flag
 from r2wrap.bound import validate_horizon, validate_success_reward
 from r2wrap.episodes import EpisodeEnd, make_schedule
 from r2wrap.errors import InvalidParameterError
@@ -73,8 +74,7 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         **kwargs: Any,
     ) -> None:
         horizon, mode = validate_horizon(horizon), validate_mode(mode)  # named before a missing gamma is
-        if not isinstance(success_signal, bool):
-            raise InvalidParameterError(f"`success_signal` should be True or False. Received {success_signal!r}")
+        check_flag("success_signal", success_signal)
         success_reward = validate_success_reward(success_reward)
         nstep = isinstance(self, NStepReplayBuffer)
         if gamma is not None or nstep or (bonus is None and schedule is None):

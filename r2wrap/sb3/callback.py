@@ -14,6 +14,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from r2wrap._validate import check_flag
 from r2wrap.bound import check_bonus, max_bonus, validate_bonus, validate_horizon, validate_success_reward
 from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError, ScheduleConflictError
@@ -181,9 +182,7 @@ class R2Callback(_LearnStart):
         **schedule_kwargs: Any,
     ) -> None:
         super().__init__(verbose)
-        if not isinstance(success_signal, bool):
-            raise InvalidParameterError(f"`success_signal` should be True or False. Received {success_signal!r}")
-        self.success_signal = success_signal
+        self.success_signal = check_flag("success_signal", success_signal)
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
         self._bonus = None if bonus is None else validate_bonus(bonus)

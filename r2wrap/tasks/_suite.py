@@ -8,7 +8,6 @@ modules can use it without reaching the registry.
 from __future__ import annotations
 
 import difflib
-import math
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -16,6 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from r2wrap._validate import check_number
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["ExpertFactory", "ScriptedExpert", "Suite", "check_expert_version", "suite_name", "unknown_task"]
@@ -172,9 +172,7 @@ class ScriptedExpert:
         self.plan = self.plans[name]
 
     def _start(self, task: str, noise: object, seed: int | None) -> None:
-        if isinstance(noise, bool) or not isinstance(noise, int | float) or not math.isfinite(noise) or noise < 0:
-            raise InvalidParameterError(f"`noise` should be a finite number >= 0. Received {noise!r}")
-        self.task, self.noise = task, float(noise)
+        self.task, self.noise = task, check_number("noise", noise)
         self.rng = np.random.default_rng(seed)
 
     def plan_action(self, obs: Any) -> NDArray[np.float64]:

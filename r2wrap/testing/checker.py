@@ -11,6 +11,7 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
+from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError, R2Error
 from r2wrap.wrapper import SUCCESS_KEYS
 
@@ -504,9 +505,8 @@ def check_env(
     Raises:
         InvalidParameterError: ``n_episodes`` or ``max_steps`` < 1, or ``env`` neither an env nor a factory.
     """
-    for name, value in (("n_episodes", n_episodes), ("max_steps", max_steps)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise InvalidParameterError(f"`{name}` should be an integer >= 1. Received {value!r}")
+    check_int("n_episodes", n_episodes)
+    check_int("max_steps", max_steps)
     factory = None
     if not isinstance(env, gym.Env):
         if not callable(env):

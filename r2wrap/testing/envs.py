@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["BACKENDS", "SuccessPattern", "TaggedEnv", "make_tagged_vec_env", "tagged_envs"]
@@ -54,11 +55,8 @@ class TaggedEnv(gym.Env[Any, np.ndarray]):
         terminate_on_success: bool = False,
         observation_key: str | None = None,
     ) -> None:
-        if max_episode_steps < 1:
-            raise InvalidParameterError(f"`max_episode_steps` should be >= 1. Received {max_episode_steps!r}")
-        if obs_dim < 3:
-            raise InvalidParameterError(f"`obs_dim` should be >= 3. Received {obs_dim!r}")
-        self.success_at, self.max_episode_steps = success_at, int(max_episode_steps)
+        check_int("obs_dim", obs_dim, 3)
+        self.success_at, self.max_episode_steps = success_at, check_int("max_episode_steps", max_episode_steps)
         self.env_id, self.success_key = int(env_id), success_key
         self.terminate_on_success = bool(terminate_on_success)
         self.observation_key = observation_key
@@ -165,8 +163,7 @@ def make_tagged_vec_env(
         InvalidParameterError: ``n_envs`` < 1, ``patterns`` of the wrong length, an unknown backend.
         DependencyNotInstalled: ``backend="sb3"`` without stable-baselines3.
     """
-    if isinstance(n_envs, bool) or not isinstance(n_envs, int | np.integer) or n_envs < 1:
-        raise InvalidParameterError(f"`n_envs` should be an integer >= 1. Received {n_envs!r}")
+    check_int("n_envs", n_envs)
     if backend not in BACKENDS:
         raise InvalidParameterError(f"`backend` should be one of {BACKENDS}. Received {backend!r}")
     if patterns is not None and len(patterns) != n_envs:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from r2wrap._validate import check_int, check_number
 from r2wrap.errors import InvalidParameterError
 from r2wrap.testing.envs import tagged_envs
 from r2wrap.testing.reference import EpisodeTruth, episode_truth, reference_rewards
@@ -338,14 +339,10 @@ def assert_relabelled(
         InvalidParameterError: L < 1, b < 0, R ≤ 0, an unknown mode, a source that holds no tagged
             observations, an unknown ``env_id``.
     """
-    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
-        raise InvalidParameterError(f"`horizon` (L) should be an integer >= 1. Received {horizon!r}")
+    check_int("horizon", horizon, symbol="L")
     if mode not in ("add", "replace"):
         raise InvalidParameterError(f"`mode` should be one of ('add', 'replace'). Received {mode!r}")
-    if isinstance(success_reward, bool) or not isinstance(success_reward, _NUMBER) or not success_reward > 0:
-        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
-    if not np.isfinite(success_reward):
-        raise InvalidParameterError(f"`success_reward` (R) should be a number > 0. Received {success_reward!r}")
+    check_number("success_reward", success_reward, strict=True, symbol="R")
     envs = _truth_envs(env)
     bonus_fn = _bonus_of(bonus)
     rows = _rows(source, obs_key)

@@ -12,6 +12,7 @@ from torchrl.data import Categorical, Composite
 from torchrl.envs import EnvBase, GymWrapper, ParallelEnv, SerialEnv, StepCounter, TransformedEnv
 from torchrl.envs.gym_like import BaseInfoDictReader
 
+from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 
 __all__ = ["SuccessReader", "make_batched_env", "make_env", "wrap_env"]
@@ -118,8 +119,7 @@ def make_batched_env(
     Raises:
         InvalidParameterError: ``n_envs`` < 1.
     """
-    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
-        raise InvalidParameterError(f"`n_envs` should be an integer >= 1. Received {n_envs!r}")
+    check_int("n_envs", n_envs)
     makers = [functools.partial(make_env, task, seed + i, device=device, **options) for i in range(n_envs)]
     cls = ParallelEnv if parallel else SerialEnv
     return cls(n_envs, makers)

@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError
 from r2wrap.tasks._suite import suite_name
 from r2wrap.tasks.pybullet.robot import OBS_DIM, Panda, bullet, quiet_stdout
@@ -86,9 +87,8 @@ class PyBulletTask(gym.Env[Obs, NDArray[np.float32]]):
         name = suite_name(task, "pybullet", SCENES, "PyBullet")
         if render_mode not in (None, "rgb_array"):
             raise InvalidParameterError(f"`render_mode` should be None or 'rgb_array'. Received {render_mode!r}")
-        for label, size in (("width", width), ("height", height)):
-            if isinstance(size, bool) or not isinstance(size, int) or size < 1:
-                raise InvalidParameterError(f"`{label}` should be an integer >= 1. Received {size!r}")
+        check_int("width", width)
+        check_int("height", height)
         pb = bullet()
         from pybullet_utils.bullet_client import BulletClient
 
