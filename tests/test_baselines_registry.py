@@ -151,7 +151,7 @@ def test_defaults_are_the_authors() -> None:
         ("r2", {"critic_layer_norm": "yes"}, "`critic_layer_norm` should be true or false. Received 'yes'"),
         ("fd", {"n_critics": 0}, "`n_critics` should be an integer >= 1. Received 0"),
         ("sail", {"gradient_steps": 0}, "`gradient_steps` should be an integer >= 1"),
-        ("stir2", {"learning_rate": -5e-3}, "`learning_rate` should be a number > 0"),
+        ("stir2", {"learning_rate": -5e-3}, "`learning_rate` should be a finite number > 0"),
         ("rlpd", {"target_critics": 11}, r"`target_critics` should be None or an integer in \[1, n_critics=10\]"),
         ("rlpd", {"target_critics": 0}, "`target_critics`"),
     ],

@@ -12,8 +12,7 @@ import warnings
 from collections.abc import Iterable
 from typing import Any
 
-import numpy as np
-
+from r2wrap._validate import check_flag, check_fraction, check_int, check_number, check_optional_int, is_int
 from r2wrap.errors import InvalidParameterError, SpaceMismatchError
 from r2wrap.transitions import Transitions
 
@@ -357,39 +356,28 @@ def _validate_hyper(method: str, hyper: dict[str, Any] | None, recipe: str = DEF
     h.update(copy.deepcopy(hyper))
     for key in _WEIGHTS:
         if key in h:
-            v = h[key]
-            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
-                raise InvalidParameterError(f"`{key}` should be a finite number >= 0. Received {v!r}")
+            check_number(key, h[key])
     for key in ("n_steps", "demo_batch_size"):
-        if key in h and (isinstance(h[key], bool) or not isinstance(h[key], int) or h[key] < 1):
-            raise InvalidParameterError(f"`{key}` should be an integer >= 1. Received {h[key]!r}")
+        if key in h:
+            check_int(key, h[key])
     if "r2_labels" in h:
-        if not isinstance(h["r2_labels"], bool):
-            raise InvalidParameterError(f"`r2_labels` should be true or false. Received {h['r2_labels']!r}")
-        unused = sorted(k for k in _R2 if k in hyper) if not h["r2_labels"] else []
+        unused = sorted(k for k in _R2 if k in hyper) if not check_flag("r2_labels", h["r2_labels"], yaml=True) else []
         if unused:
             raise InvalidParameterError(
                 f"{unused} are R²'s options; method {method!r} uses them only with r2_labels=true. "
                 "Pass --set r2_labels=true, or leave them out"
             )
-    if h.get("bc_updates") is not None and (not isinstance(h["bc_updates"], int) or h["bc_updates"] < 1):
-        raise InvalidParameterError(f"`bc_updates` should be None or an integer >= 1. Received {h['bc_updates']!r}")
+    check_optional_int("bc_updates", h.get("bc_updates"))
     _validate_recipe(method, h)
     _check_success_store(method, h)
     return h
-
-
-def _is_int(value: object, minimum: int) -> bool:
-    return bool(isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum)
 
 
 def _check_success_store(method: str, h: dict[str, Any]) -> None:
     """``success_store``: an integer >= 0; for ``r2`` only with the demo mix (its store)."""
     if "success_store" not in h:
         return
-    k = h["success_store"]
-    if not _is_int(k, 0):
-        raise InvalidParameterError(f"`success_store` should be an integer >= 0 (transitions; 0: off). Received {k!r}")
+    k = check_int("success_store", h["success_store"], 0, note=" (transitions; 0: off)")
     if k and method == "r2" and h["demo_fraction"] == 0:
         raise InvalidParameterError(
             f"`success_store`={k!r} writes online successes into r2's demo store, which only the demo mix has: "
@@ -398,42 +386,38 @@ def _check_success_store(method: str, h: dict[str, Any]) -> None:
 
 
 def _validate_recipe(method: str, h: dict[str, Any]) -> None:
-    """The shared recipe settings (the registry imports no torch: the checks are restated here)."""
+    """The shared recipe settings (checked here, where no torch is imported, before a learner is built)."""
     f = h["demo_fraction"]
     if f is None:
         if method not in OWN_DEMO_BATCH:
             raise InvalidParameterError(
                 f"`demo_fraction` should be a number in [0, 1] (None only for {sorted(OWN_DEMO_BATCH)}). Received None"
             )
-    elif isinstance(f, bool) or not isinstance(f, int | float) or not 0.0 <= f <= 1.0:
-        raise InvalidParameterError(f"`demo_fraction` should be a number in [0, 1]. Received {f!r}")
-    elif method == "sac" and f > 0:
-        raise InvalidParameterError(
-            f"method 'sac' learns without demonstrations: `demo_fraction` should be 0. Received {f!r} "
-            "(method 'demo' with demo_fraction > 0 is SAC with the demo mix)"
-        )
-    elif method == "ibrl" and f == 0 and h["lambda_bc"] > 0:
+    elif check_fraction("demo_fraction", f) > 0:
+        if method == "sac":
+            raise InvalidParameterError(
+                f"method 'sac' learns without demonstrations: `demo_fraction` should be 0. Received {f!r} "
+                "(method 'demo' with demo_fraction > 0 is SAC with the demo mix)"
+            )
+    elif method == "ibrl" and h["lambda_bc"] > 0:
         raise InvalidParameterError(
             f"method 'ibrl' puts its BC term (`lambda_bc`={h['lambda_bc']!r}) on the batch's demo-mix rows: "
             "`demo_fraction` should be > 0. Received 0"
         )
-    if not isinstance(h["her"], bool):
-        raise InvalidParameterError(f"`her` should be true or false. Received {h['her']!r}")
-    if not isinstance(h["critic_layer_norm"], bool):
-        raise InvalidParameterError(f"`critic_layer_norm` should be true or false. Received {h['critic_layer_norm']!r}")
-    if not _is_int(h["n_critics"], 1):
-        raise InvalidParameterError(f"`n_critics` should be an integer >= 1. Received {h['n_critics']!r}")
+    check_flag("her", h["her"], yaml=True)
+    check_flag("critic_layer_norm", h["critic_layer_norm"], yaml=True)
+    check_int("n_critics", h["n_critics"])
     gs = h["gradient_steps"]
-    if not (_is_int(gs, 1) or (_is_int(gs, -1) and gs == -1)):
+    if not (is_int(gs, 1) or (is_int(gs, -1) and gs == -1)):
         raise InvalidParameterError(
             f"`gradient_steps` should be an integer >= 1 (or -1: as many as env steps). Received {gs!r}"
         )
     lr = h["learning_rate"]
-    if not callable(lr) and (isinstance(lr, bool) or not isinstance(lr, int | float) or not np.isfinite(lr) or lr <= 0):
-        raise InvalidParameterError(f"`learning_rate` should be a number > 0 (or a schedule). Received {lr!r}")
+    if not callable(lr):
+        check_number("learning_rate", lr, strict=True, note=" (or a schedule)")
     if "target_critics" in h:
         tc = h["target_critics"]
-        if tc is not None and (not _is_int(tc, 1) or tc > h["n_critics"]):
+        if tc is not None and (not is_int(tc, 1) or tc > h["n_critics"]):
             raise InvalidParameterError(
                 f"`target_critics` should be None or an integer in [1, n_critics={h['n_critics']}]. Received {tc!r}"
             )

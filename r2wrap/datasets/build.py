@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from r2wrap._deps import require
+from r2wrap._validate import check_int, is_int
 from r2wrap.datasets.digest import content_digest
 from r2wrap.datasets.ids import dataset_id
 from r2wrap.errors import InvalidParameterError
@@ -151,12 +152,10 @@ def _default_root() -> Path:
 
 
 def _validate(episodes: object, seed: object, max_attempts: object) -> None:
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise InvalidParameterError(f"`episodes` should be an integer >= 1. Received {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InvalidParameterError(f"`seed` should be an integer >= 0. Received {seed!r}")
-    if max_attempts is not None and (not isinstance(max_attempts, int) or max_attempts < episodes):  # type: ignore[operator]
-        raise InvalidParameterError(f"`max_attempts` should be an integer >= episodes. Received {max_attempts!r}")
+    n = check_int("episodes", episodes)
+    check_int("seed", seed, 0)
+    if max_attempts is not None and not is_int(max_attempts, n):
+        raise InvalidParameterError(f"`max_attempts` should be an integer >= episodes ({n}). Received {max_attempts!r}")
 
 
 def build_dataset(

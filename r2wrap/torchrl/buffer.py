@@ -11,6 +11,7 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.transforms import Transform
 
+from r2wrap._validate import check_int, check_interval
 from r2wrap.bound import validate_gamma, validate_horizon
 from r2wrap.episodes import EpisodeEnd, make_schedule
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
@@ -452,11 +453,7 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
 
 
 def _fraction(value: object) -> float | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
-        raise InvalidParameterError(f"`demo_fraction` should be a number in [0, 1] or None. Received {value!r}")
-    return float(value)
+    return None if value is None else check_interval("demo_fraction", value, 0, 1, note=" or None")
 
 
 def _storage(capacity: object, storage: Any) -> Any:
@@ -466,9 +463,7 @@ def _storage(capacity: object, storage: Any) -> Any:
             f"Received capacity={capacity!r}, storage={storage!r}"
         )
     if storage is None:
-        if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
-            raise InvalidParameterError(f"`capacity` should be an integer >= 1. Received {capacity!r}")
-        return LazyTensorStorage(capacity)
+        return LazyTensorStorage(check_int("capacity", capacity))
     if getattr(storage, "ndim", 1) != 1 or not isinstance(getattr(storage, "max_size", None), int):
         raise InvalidParameterError(
             "`storage` should be a 1-d TorchRL storage with a max_size (LazyTensorStorage(n), LazyMemmapStorage(n)). "
