@@ -15,11 +15,9 @@ from r2wrap.episodes import EpisodeEnd, episode_end, make_schedule
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
 from r2wrap.schedule import BonusSchedule
+from r2wrap.success import SUCCESS_KEYS, read_success
 
 __all__ = ["SUCCESS_KEYS", "RewardRelabelWrapper"]
-
-#: Info keys read for success, in order: Meta-World's, then Gymnasium-Robotics' / panda-gym's.
-SUCCESS_KEYS: tuple[str, ...] = ("success", "is_success")
 
 SuccessFn = Callable[[Any, SupportsFloat, bool, bool, dict[str, Any]], bool]
 
@@ -101,8 +99,9 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
 
     Note:
         Success comes from ``success_fn(obs, reward, terminated, truncated, info)`` if given, else from
-        ``info[success_key]``, else from ``info["success"]`` (Meta-World) or ``info["is_success"]``
-        (Gymnasium-Robotics, panda-gym). An env with none of them gets
+        ``info[success_key]``, else from the first of :data:`SUCCESS_KEYS` the info holds:
+        ``info["is_success"]`` (Gymnasium-Robotics, panda-gym), then ``info["success"]`` (Meta-World),
+        the order every r2wrap layer reads (:mod:`r2wrap.success`). An env with none of them gets
         :class:`~r2wrap.errors.MissingSuccessSignalError` on the first step. A time-limit
         truncation is never a success (:class:`r2wrap.episodes.EpisodeEnd`): with
         ``terminate_on_success=False`` a success on the last, truncated step keeps its reward R
@@ -252,9 +251,9 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         if self.success_fn is not None:
             return bool(self.success_fn(obs, reward, term, trunc, info))
         keys = (self.success_key,) if self.success_key is not None else SUCCESS_KEYS
-        for key in keys:
-            if key in info:
-                return bool(info[key])
+        success = read_success(info, keys)
+        if success is not None:
+            return success
         raise MissingSuccessSignalError(
             f"{self.env} reports no success: its info has keys {sorted(info)}, none of {list(keys)}. "
             "Pass `success_key=` naming the info key that holds success, or "

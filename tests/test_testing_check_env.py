@@ -140,7 +140,7 @@ def test_wrapped_tagged_env_passes(n_episodes: int) -> None:
     report = check_env(r2_env(success_at=[3, None]), n_episodes=n_episodes)
     assert isinstance(report, Report)
     assert report.ok and not report.issues, str(report)
-    assert report.episodes == n_episodes and report.success_key == "success"
+    assert report.episodes == n_episodes and report.success_key == "is_success"  # the wrapper's verdict, read first
     report.raise_if_failed()
 
 

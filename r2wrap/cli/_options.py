@@ -34,6 +34,6 @@ def add_success_key(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--success-key",
         metavar="KEY",
-        help="your env's info key that holds success, when it is not success/is_success (a Gymnasium id or "
+        help="your env's info key that holds success, when it is not is_success/success (a Gymnasium id or "
         "module:Class)",
     )

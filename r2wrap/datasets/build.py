@@ -25,6 +25,7 @@ from r2wrap._validate import check_int, is_int
 from r2wrap.datasets.digest import content_digest
 from r2wrap.datasets.ids import dataset_id
 from r2wrap.errors import InvalidParameterError
+from r2wrap.success import read_success
 from r2wrap.tasks import episode_limit, for_task, make_env, resolve_task
 from r2wrap.tasks.metaworld.experts import Expert
 
@@ -79,7 +80,7 @@ class RecordedEpisode:
 
 
 def _info_row(info: dict[str, Any], reset: bool) -> dict[str, Any]:
-    row: dict[str, Any] = {"success": bool(info.get("is_success", False))}
+    row: dict[str, Any] = {"success": bool(read_success(info))}  # the wrapper's verdict (False at reset)
     for key in INFO_KEYS[1:]:
         row[key] = np.nan if reset or key not in info else float(info[key])
     return row

@@ -13,6 +13,7 @@ from r2wrap.bound import check_bonus, default_bonus, validate_horizon, validate_
 from r2wrap.episodes import EpisodeEnd, episode_ends
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, steps_to_end, validate_mode
+from r2wrap.success import SUCCESS_KEYS
 from r2wrap.transitions import Transitions
 
 __all__ = ["as_records", "dataset_end", "dataset_success_reward", "episode_success", "success_flag", "to_transitions"]
@@ -21,7 +22,7 @@ DEFAULT_SUCCESS_REWARD = 100.0
 
 
 def success_flag(episode: Any) -> bool:
-    """The success signal on an episode's last step: ``infos["success"]`` (or ``"is_success"``), else a termination.
+    """The success signal on an episode's last step (its infos' first :data:`~r2wrap.SUCCESS_KEYS`), else a termination.
 
     Note:
         The termination fallback is right for R²-form envs only (they terminate on success, and a time
@@ -29,7 +30,7 @@ def success_flag(episode: Any) -> bool:
         is :func:`dataset_end`'s to say (a truncation never is).
     """
     infos = getattr(episode, "infos", None) or {}
-    for key in ("success", "is_success"):
+    for key in SUCCESS_KEYS:
         if key in infos and len(infos[key]):
             return bool(np.asarray(infos[key])[-1])
     return bool(np.asarray(episode.terminations)[-1])

@@ -7,19 +7,17 @@ from typing import Any
 
 from r2wrap.episodes import EpisodeEnd, episode_end
 from r2wrap.errors import MissingSuccessSignalError
-
-#: Keys read for success in SB3 infos: the wrapper's ``is_success`` first, then Meta-World's ``success``.
-INFO_SUCCESS_KEYS = ("is_success", "success")
+from r2wrap.success import SUCCESS_KEYS, read_success, success_key_in
 
 
 def info_success(info: Mapping[str, Any], env_index: int) -> bool:
-    """Success flag of a finished episode from its last info; a clear error when there is none."""
-    for key in INFO_SUCCESS_KEYS:
-        if key in info:
-            return bool(info[key])
+    """Success flag of a finished episode from its last info (:mod:`r2wrap.success`); a named error if none."""
+    success = read_success(info)
+    if success is not None:
+        return success
     raise MissingSuccessSignalError(
         f"sub-env {env_index} ended an episode without a success signal: its info has keys {sorted(info)}, "
-        f"none of {list(INFO_SUCCESS_KEYS)}. Wrap the env in r2wrap.RewardRelabelWrapper "
+        f"none of {list(SUCCESS_KEYS)}. Wrap the env in r2wrap.RewardRelabelWrapper "
         "(with `success_key=` or `success_fn=` if needed)"
     )
 
@@ -50,7 +48,7 @@ def step_end(info: Mapping[str, Any], env_index: int, *, success_signal: bool = 
     """
     if info.get("TimeLimit.truncated", False):
         return EpisodeEnd.TRUNCATED
-    if success_signal or any(key in info for key in INFO_SUCCESS_KEYS):
+    if success_signal or success_key_in(info) is not None:
         success = info_success(info, env_index)
     else:
         success = False

@@ -13,7 +13,7 @@ import numpy as np
 
 from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError, R2Error
-from r2wrap.wrapper import SUCCESS_KEYS
+from r2wrap.success import SUCCESS_KEYS, success_key_in
 
 __all__ = ["RULES", "EnvCheckError", "Issue", "Report", "check_env"]
 
@@ -201,7 +201,7 @@ class _Checker:
             return False
         key = self.key
         if key is None:
-            key = next((k for k in SUCCESS_KEYS if k in info), None)
+            key = success_key_in(info)
             self.key = key
         if key is None or key not in info:
             self.signal_missing = True

@@ -12,11 +12,13 @@ from tensordict import TensorDictBase, unravel_key
 
 from r2wrap.episodes import EpisodeEnd, episode_end
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
+from r2wrap.success import SUCCESS_KEYS as INFO_SUCCESS_KEYS
 
 __all__ = ["SUCCESS_KEYS", "TRAJ_KEY", "Steps", "read_steps", "validate_key"]
 
-#: Success keys looked for, in order, when no ``success_key`` is given.
-SUCCESS_KEYS: tuple[tuple[str, str], ...] = (("next", "is_success"), ("next", "success"))
+#: Success keys looked for, in order, when no ``success_key`` is given: r2wrap's info keys
+#: (:data:`r2wrap.success.SUCCESS_KEYS`) under ``"next"``.
+SUCCESS_KEYS: tuple[tuple[str, str], ...] = tuple(("next", key) for key in INFO_SUCCESS_KEYS)
 #: The key TorchRL's collectors write trajectory ids under.
 TRAJ_KEY = ("collector", "traj_ids")
 REWARD_KEY = ("next", "reward")

@@ -14,11 +14,9 @@ from torchrl.envs.gym_like import BaseInfoDictReader
 
 from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
+from r2wrap.success import SUCCESS_KEYS, read_success
 
 __all__ = ["SuccessReader", "make_batched_env", "make_env", "wrap_env"]
-
-#: Info keys read for success, in order: r2wrap's wrapper writes ``is_success``; Meta-World ``success``.
-INFO_SUCCESS_KEYS: tuple[str, ...] = ("is_success", "success")
 
 
 class SuccessReader(BaseInfoDictReader):
@@ -32,11 +30,11 @@ class SuccessReader(BaseInfoDictReader):
         :class:`~r2wrap.torchrl.R2ReplayBuffer` reads.
 
     Args:
-        info_keys: info keys to read, in order.
+        info_keys: info keys to read, in order (default :data:`r2wrap.success.SUCCESS_KEYS`).
         out_key: the tensordict key written.
     """
 
-    def __init__(self, info_keys: Sequence[str] = INFO_SUCCESS_KEYS, out_key: str = "is_success") -> None:
+    def __init__(self, info_keys: Sequence[str] = SUCCESS_KEYS, out_key: str = "is_success") -> None:
         if isinstance(info_keys, str) or not info_keys or not all(isinstance(k, str) for k in info_keys):
             raise InvalidParameterError(f"`info_keys` should be a non-empty sequence of str. Received {info_keys!r}")
         self.info_keys, self.out_key = tuple(info_keys), out_key
@@ -44,10 +42,10 @@ class SuccessReader(BaseInfoDictReader):
 
     def __call__(self, info_dict: Mapping[str, Any], tensordict: TensorDictBase) -> TensorDictBase:
         """Write the flag of ``info_dict`` into ``tensordict``."""
-        for key in self.info_keys:
-            if key in info_dict:
-                tensordict.set(self.out_key, torch.tensor([bool(info_dict[key])]))
-                return tensordict
+        success = read_success(info_dict, self.info_keys)
+        if success is not None:
+            tensordict.set(self.out_key, torch.tensor([success]))
+            return tensordict
         if "reward" in tensordict.keys():  # a step, not a reset
             raise MissingSuccessSignalError(
                 f"the env's step info has keys {sorted(info_dict)}, none of {list(self.info_keys)}. "
@@ -64,7 +62,7 @@ class SuccessReader(BaseInfoDictReader):
 
 
 def wrap_env(
-    env: Any, *, info_keys: Sequence[str] = INFO_SUCCESS_KEYS, device: Any = None, step_counter: bool = True
+    env: Any, *, info_keys: Sequence[str] = SUCCESS_KEYS, device: Any = None, step_counter: bool = True
 ) -> EnvBase:
     """A Gymnasium env as a TorchRL env whose tensordicts carry ``is_success`` (and ``step_count``).
 

@@ -13,6 +13,7 @@ import numpy as np
 from r2wrap._deps import require
 from r2wrap._validate import check_int
 from r2wrap.errors import InvalidParameterError
+from r2wrap.success import read_success
 from r2wrap.training.rng import preserved_global_rng
 
 require("stable_baselines3")
@@ -42,13 +43,6 @@ def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[flo
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def _step_success(info: dict[str, Any]) -> bool:
-    for key in ("is_success", "success"):
-        if key in info:
-            return bool(info[key])
-    return False
-
-
 def evaluate_success(
     predict: Predict, env: gym.Env[Any, Any], episodes: int, *, max_episode_steps: int = 100_000
 ) -> dict[str, Any]:
@@ -71,7 +65,7 @@ def evaluate_success(
         while not done:
             obs, reward, terminated, truncated, info = env.step(predict(obs))
             ret, t = ret + float(reward), t + 1
-            success = success or _step_success(info)
+            success = success or bool(read_success(info))
             done = bool(terminated or truncated)
             if t >= max_episode_steps and not done:
                 raise InvalidParameterError(
