@@ -26,17 +26,17 @@ ROOT = HERE.parents[1]
 RESULTS = HERE / "results"
 BUDGET = 25_000
 
-# (trainer, task, seed), in the order they run: seed 0 of each row first, then the other seeds, so
-# that a grid cut short still has every row.
+# (trainer, task, seed), in the order they run: seed 0 of each row first, then the other seeds (the
+# short CleanRL runs before the long TorchRL ones), so that a grid cut short still has every row.
 GRID: list[tuple[str, str, int]] = [
     ("torchrl", "button-press-v3", 0),
     ("torchrl", "reach-v3", 0),
     ("cleanrl", "button-press-v3", 0),
     ("torchrl", "button-press-v3", 1),
     ("cleanrl", "button-press-v3", 1),
-    ("torchrl", "reach-v3", 1),
-    ("torchrl", "button-press-v3", 2),
     ("cleanrl", "button-press-v3", 2),
+    ("torchrl", "button-press-v3", 2),
+    ("torchrl", "reach-v3", 1),
     ("torchrl", "reach-v3", 2),
 ]
 
