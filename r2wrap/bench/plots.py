@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from r2wrap._atomic import atomic_path
 from r2wrap._deps import require
 from r2wrap.bench.results import RunRecord, curve_matrix, group_records, steps_to_threshold
 
@@ -25,10 +25,9 @@ def _plt() -> Any:
 
 def _save(fig: Any, path: Path, **kwargs: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}.png")
-    fig.savefig(tmp, **kwargs)
+    with atomic_path(path, ".png") as tmp:
+        fig.savefig(tmp, **kwargs)
     _plt().close(fig)
-    os.replace(tmp, path)
 
 
 def line_colors(count: int) -> list[str]:

@@ -55,11 +55,11 @@ def write_report(
     Raises:
         InvalidParameterError: ``root`` holds no run with a curve, or an unknown ``baseline``.
     """
+    from r2wrap._atomic import atomic_write_text
     from r2wrap.baselines.registry import METHODS
     from r2wrap.bench import aggregate as agg
     from r2wrap.bench import plots
     from r2wrap.bench.tidy import read_runs, write_results_csv
-    from r2wrap.training.run import atomic_write_text
 
     echo = echo or print
     base = Path(root)

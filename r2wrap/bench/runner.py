@@ -63,7 +63,7 @@ def _lock(out: Path) -> Iterator[None]:
 
 def write_index(grid: Grid, out: Path) -> None:
     """Write ``bench.json``: the grid's runs, for ``bench report``."""
-    from r2wrap.training.run import atomic_write_text
+    from r2wrap._atomic import atomic_write_text
 
     runs = []
     for r in grid.runs:
@@ -211,7 +211,7 @@ def _loop(
 
 
 def _write_status(root: Path, status: dict[str, dict[str, Any]]) -> None:
-    from r2wrap.training.run import atomic_write_text
+    from r2wrap._atomic import atomic_write_text
 
     atomic_write_text(root / STATUS, json.dumps(status, indent=1, default=str) + "\n")
 

@@ -286,7 +286,7 @@ def write_results_csv(path: str | Path, records: Sequence[RunRecord], *, merge: 
         which ``records`` replace (a run trained again, or further); without it the file holds
         ``records`` only.
     """
-    from r2wrap.training.run import atomic_write_text
+    from r2wrap._atomic import atomic_write_text
 
     target = Path(path)
     kept: dict[str, RunRecord] = {}

@@ -119,10 +119,11 @@ def _plot(path: Path, curves: dict[str, list[list[dict[str, Any]]]], title: str)
 
 def run(args: argparse.Namespace) -> int:
     """Run ``r2wrap compare``."""
+    from r2wrap._atomic import atomic_write_text
     from r2wrap.baselines.registry import resolve_method
     from r2wrap.cli.train import build_config, check_before_training
     from r2wrap.training.checkpoint import latest_checkpoint
-    from r2wrap.training.run import RunFolder, atomic_write_text
+    from r2wrap.training.run import RunFolder
     from r2wrap.training.trainer import train
 
     methods = [resolve_method(m) for m in _csv_list("methods", args.methods, str)]

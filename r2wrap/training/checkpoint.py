@@ -22,6 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from r2wrap._atomic import atomic_write_text
 from r2wrap.errors import InvalidParameterError, R2Error
 
 __all__ = ["CheckpointWriteError", "latest_checkpoint", "read_meta", "write_checkpoint"]
@@ -94,12 +95,7 @@ def write_checkpoint(
         _fsync_dir(tmp)
         os.rename(tmp, final)
         _fsync_dir(root)
-        pointer = root / f".{LATEST}.tmp-{os.getpid()}"
-        with open(pointer, "w") as f:
-            f.write(final.name + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(pointer, root / LATEST)
+        atomic_write_text(root / LATEST, final.name + "\n")
         _fsync_dir(root)
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from r2wrap._atomic import atomic_path, atomic_write_text
 from r2wrap._deps import require
 from r2wrap.errors import InvalidParameterError
 
@@ -36,17 +37,6 @@ CURVE_COLUMNS: tuple[str, ...] = (
     "eval_seconds",
     "train_success",
 )
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename: readers see the old file or
-    the new one, never a half-written one."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def default_run_dir(task: str, method: str, seed: int, root: str | Path = "runs") -> Path:
@@ -213,10 +203,9 @@ def plot_curves(
     ax.set_title(title)
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}.png")
-    fig.savefig(tmp)
+    with atomic_path(path, ".png") as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def _mb(n: int) -> str:
