@@ -26,6 +26,7 @@ import numpy as np
 
 from r2wrap.bench.goals import GOAL_SEEDS, few_demo_goal, paper_row_goal, stability_goal
 from r2wrap.bench.results import RunRecord, glance_table, run_label, run_table
+from r2wrap.bench.tables import markdown_table
 
 __all__ = ["FEW_DEMO_TASKS", "TASKS", "blocks", "demo_count", "fill", "main", "plots", "table1_md"]
 
@@ -236,11 +237,11 @@ def commits_table(records: Sequence[RunRecord]) -> str:
         commit = r.info.get("commit", "") or "unknown"
         tasks = by.setdefault(commit, {})
         tasks[r.task] = tasks.get(r.task, 0) + 1
-    lines = ["| commit | runs | tasks (runs) |", "|---|---|---|"]
-    for commit, tasks in sorted(by.items(), key=lambda kv: -sum(kv[1].values())):
-        shown = ", ".join(f"{t} ({n})" for t, n in tasks.items())
-        lines.append(f"| `{commit[:7]}` | {sum(tasks.values())} | {shown} |")
-    return "\n".join(lines)
+    rows = [
+        [f"`{commit[:7]}`", sum(tasks.values()), ", ".join(f"{t} ({n})" for t, n in tasks.items())]
+        for commit, tasks in sorted(by.items(), key=lambda kv: -sum(kv[1].values()))
+    ]
+    return markdown_table(["commit", "runs", "tasks (runs)"], rows)
 
 
 def figure2_tables(records: Sequence[RunRecord]) -> str:
@@ -270,9 +271,7 @@ def figure2_tables(records: Sequence[RunRecord]) -> str:
                 if threshold == 0.5:
                     values.append(f"{value:g}")
             rows[threshold] = cells
-        lines = [f"| {header} | " + " | ".join(values) + " |", "|---|" + "---|" * len(values)]
-        lines += [f"| steps to {th:g} | " + " | ".join(cells) + " |" for th, cells in rows.items()]
-        out.append("\n".join(lines))
+        out.append(markdown_table([header, *values], [[f"steps to {th:g}", *cells] for th, cells in rows.items()]))
     return "\n\n".join(out)
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from r2wrap.bench.results import describe_failures, final_scores, run_table, table1
+from r2wrap.bench.tables import markdown_table
 from r2wrap.errors import InvalidParameterError
 
 __all__ = ["Report", "write_report"]
@@ -152,17 +153,13 @@ def _aggregate_md(rep: Report, tasks: list[str], seeds_of: dict[str, list[int]],
         "",
         "Final success rate of each finished run; 95 % stratified-bootstrap CIs (rliable). " + left_out,
         "",
-        "| method | runs per task | unfinished, left out | IQM [95 % CI] | optimality gap [95 % CI] | P(better than "
-        + baseline
-        + ") [95 % CI] |",
-        "|---|---|---|---|---|---|",
     ]
+    header = ["method", "runs per task", "unfinished, left out", "IQM [95 % CI]", "optimality gap [95 % CI]"]
+    rows = []
     for g, a in rep.aggregates.items():
         p = rep.improvement.get(g)
         pi = f"{p[0]:.2f} [{p[1]:.2f}, {p[2]:.2f}]" if p else "–"
-        lines.append(
-            f"| {g} | {len(seeds_of[g])} | {len(rep.unfinished.get(g, []))} | "
-            f"{a['iqm']:.3f} [{a['iqm_low']:.3f}, {a['iqm_high']:.3f}] | "
-            f"{a['optimality_gap']:.3f} [{a['optimality_gap_low']:.3f}, {a['optimality_gap_high']:.3f}] | {pi} |"
-        )
-    return "\n".join(lines) + "\n"
+        iqm = f"{a['iqm']:.3f} [{a['iqm_low']:.3f}, {a['iqm_high']:.3f}]"
+        gap = f"{a['optimality_gap']:.3f} [{a['optimality_gap_low']:.3f}, {a['optimality_gap_high']:.3f}]"
+        rows.append([g, len(seeds_of[g]), len(rep.unfinished.get(g, [])), iqm, gap, pi])
+    return "\n".join([*lines, markdown_table([*header, f"P(better than {baseline}) [95 % CI]"], rows)]) + "\n"

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from r2wrap._validate import check_int, check_number
+from r2wrap.bench.tables import markdown_table
 from r2wrap.errors import InvalidParameterError
 
 __all__ = [
@@ -265,7 +266,7 @@ def table1(records: Sequence[RunRecord], *, decimals: int = 2) -> str:
     tasks = list(dict.fromkeys(r.task for r in records))
     groups = list(dict.fromkeys(r.group for r in records))
     cells = _groups(records)
-    lines = ["| method | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+    table = []
     for g in groups:
         row = [g]
         for t in tasks:
@@ -280,8 +281,8 @@ def table1(records: Sequence[RunRecord], *, decimals: int = 2) -> str:
                 f"{finals.mean():.{decimals}f} ± {finals.std():.{decimals}f} / "
                 f"{iters.mean():.0f} ± {iters.std():.0f} ({len(runs)}){star}"
             )
-        lines.append("| " + " | ".join(row) + " |")
-    return "\n".join(lines)
+        table.append(row)
+    return markdown_table(["method", *tasks], table)
 
 
 @dataclass(frozen=True)
@@ -438,11 +439,13 @@ def run_table(
     """
     from r2wrap.bench.paper import paper_cell
 
-    lines = [
-        "| task | method | final ± std / converge (seeds) | last-3 mean | training success | paper | per-seed final "
-        f"| per seed: first ≥ {level:.2f} / largest drop after |" + (" ran at |" if commits else ""),
-        "|---|---|---|---|---|---|---|---|" + ("---|" if commits else ""),
+    header = ["task", "method", "final ± std / converge (seeds)", "last-3 mean", "training success", "paper"]
+    header += [
+        "per-seed final",
+        f"per seed: first ≥ {level:.2f} / largest drop after",
+        *(["ran at"] if commits else []),
     ]
+    table = []
     for task, rows in _ordered(records, order, tasks).items():
         for label, runs in rows.items():
             finals = np.array([r.rates[-1] for r in runs])
@@ -461,12 +464,10 @@ def run_table(
             for r in runs:
                 at, drop = stability(r.steps, r.rates, level)
                 cells.append("never" if at is None else f"{_k(at)} / {drop:.2f}")
-            lines.append(
-                f"| {task} | `{label}` | {finals.mean():.2f}{spread} / {_k(conv)} (n={len(runs)}){star} | {last3:.2f} "
-                f"| {train_txt} | {paper} | {', '.join(f'{f:.2f}' for f in finals)} | {', '.join(cells)} |"
-                + (f" {_commits(runs)} |" if commits else "")
-            )
-    return "\n".join(lines)
+            final = f"{finals.mean():.2f}{spread} / {_k(conv)} (n={len(runs)}){star}"
+            row = [task, f"`{label}`", final, f"{last3:.2f}", train_txt, paper, ", ".join(f"{f:.2f}" for f in finals)]
+            table.append([*row, ", ".join(cells), *([_commits(runs)] if commits else [])])
+    return markdown_table(header, table)
 
 
 def _commits(runs: Sequence[RunRecord]) -> str:
@@ -517,12 +518,12 @@ def glance_table(
         {n for t in cols for n in by[t]}, key=lambda m: (list(order).index(m) if m in order else len(order), m)
     )
     budget = {t: max(r.steps[-1] for runs in by[t].values() for r in runs) for t in cols}
-    lines = [f"| {header} | " + " | ".join(f"{t} ({_k(budget[t])})" for t in cols) + " |", "|---|" + "---|" * len(cols)]
+    table = []
     for m in names:
         cells = []
         for t in cols:
             runs = by[t].get(m)
             star = "" if all(r.complete for r in runs or ()) else "*"
             cells.append(f"{np.mean([r.rates[-1] for r in runs]):.2f} ({len(runs)}){star}" if runs else "–")
-        lines.append(f"| `{m}` | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        table.append([f"`{m}`", *cells])
+    return markdown_table([header, *(f"{t} ({_k(budget[t])})" for t in cols)], table)

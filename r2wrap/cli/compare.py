@@ -76,18 +76,16 @@ def table(results: dict[str, list[dict[str, Any]]]) -> str:
         |---|---|---|---|---|
         | r2 | 2 | 0.80 ± 0.10 | 0.70 | 0.90, 0.70 |
     """
-    lines = [
-        "| method | seeds | final success, mean ± std | mean of last 3 evaluations | per seed |",
-        "|---|---|---|---|---|",
-    ]
+    from r2wrap.bench.tables import markdown_table
+
+    table = []
     for method, rows in results.items():
         finals = np.array([r["final"] for r in rows])
         last3 = np.array([r["last3"] for r in rows])
         per_seed = ", ".join(f"{r['final']:.2f}" for r in rows)
-        lines.append(
-            f"| {method} | {len(rows)} | {finals.mean():.2f} ± {finals.std():.2f} | {last3.mean():.2f} | {per_seed} |"
-        )
-    return "\n".join(lines)
+        table.append([method, len(rows), f"{finals.mean():.2f} ± {finals.std():.2f}", f"{last3.mean():.2f}", per_seed])
+    header = ["method", "seeds", "final success, mean ± std", "mean of last 3 evaluations", "per seed"]
+    return markdown_table(header, table)
 
 
 def _plot(path: Path, curves: dict[str, list[list[dict[str, Any]]]], title: str) -> None:
