@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from r2wrap.bench.results import RunRecord, group_records, run_label, stability
+from r2wrap.bench.tables import markdown_table
 
 __all__ = [
     "GOAL_FAMILIES",
@@ -112,12 +113,12 @@ def few_demo_goal(
     """
     by = group_records([r for r in records if r.task in tasks and row(r) is not None])
     budget = max((r.steps[-1] for runs in by.values() for rs in runs.values() for r in rs), default=0)
-    lines = [
-        f"| task ({demos} demos, {budget // 1000}k) | "
-        + " | ".join(GOAL_FAMILIES)
-        + f" | ≥ BC alone + {frac(GOAL_MARGIN)} and ≥ rlpd |",
-        "|---|" + "---|" * (len(GOAL_FAMILIES) + 1),
+    header = [
+        f"task ({demos} demos, {budget // 1000}k)",
+        *GOAL_FAMILIES,
+        f"≥ BC alone + {frac(GOAL_MARGIN)} and ≥ rlpd",
     ]
+    table = []
     for task in (t for t in tasks if t in by):
         best: list[tuple[str, list[float]] | None] = []
         for methods in GOAL_FAMILIES.values():
@@ -133,8 +134,8 @@ def few_demo_goal(
             r2_mean = float(np.mean(r2[1]))
             met = r2_mean >= np.mean(bc[1]) + GOAL_MARGIN - _EPS and r2_mean >= np.mean(rl[1])
             verdict = "met" if met else "not met"
-        lines.append(f"| {task} | " + " | ".join(_cell(b) for b in best) + f" | {verdict} |")
-    return "\n".join(lines)
+        table.append([task, *(_cell(b) for b in best), verdict])
+    return markdown_table(header, table)
 
 
 def paper_row_goal(records: Sequence[RunRecord], tasks: Sequence[str], *, min_seeds: int = GOAL_SEEDS) -> str:
@@ -156,10 +157,7 @@ def paper_row_goal(records: Sequence[RunRecord], tasks: Sequence[str], *, min_se
     from r2wrap.bench.paper import PAPER_TABLE1
 
     by = group_records(records)
-    lines = [
-        "| task | paper's SAC-R² | `r2` (the paper's settings) | best `r2` row | best row ≥ paper's |",
-        "|---|---|---|---|---|",
-    ]
+    table = []
     for task in (t for t in tasks if t in by):
         paper = PAPER_TABLE1.get(task, {}).get("r2")
         found = _rows(records, by, task, ("r2",), min_seeds)
@@ -173,8 +171,9 @@ def paper_row_goal(records: Sequence[RunRecord], tasks: Sequence[str], *, min_se
             seeds = "every seed" if all(ok) else f"{sum(ok)} of {len(ok)} seeds"
             verdict = f"met ({seeds})" if met else "not met"
         shown = "–" if paper is None else frac(paper[0])
-        lines.append(f"| {task} | {shown} | {_cell(plain)} | {_cell(best)} | {verdict} |")
-    return "\n".join(lines)
+        table.append([task, shown, _cell(plain), _cell(best), verdict])
+    header = ["task", "paper's SAC-R²", "`r2` (the paper's settings)", "best `r2` row", "best row ≥ paper's"]
+    return markdown_table(header, table)
 
 
 def stable(steps: Sequence[int], rates: Sequence[float]) -> bool:
@@ -204,10 +203,7 @@ def stability_goal(records: Sequence[RunRecord], tasks: Sequence[str], *, min_se
         | t | `stir2-rel` | `stir2` 0/3 | met |
     """
     by = group_records(records)
-    lines = [
-        "| task | rows that meet it on every seed | the other R² rows (seeds that meet it) | verdict |",
-        "|---|---|---|---|",
-    ]
+    table = []
     for task in (t for t in tasks if t in by):
         meets: list[str] = []
         others: list[str] = []
@@ -220,5 +216,6 @@ def stability_goal(records: Sequence[RunRecord], tasks: Sequence[str], *, min_se
                 f"`{label}`" + ("" if ok == len(done) else f" {ok}/{len(done)}")
             )
         verdict = "met" if meets else "not met" if others else "not measured"
-        lines.append(f"| {task} | {', '.join(meets) or '–'} | {', '.join(others) or '–'} | {verdict} |")
-    return "\n".join(lines)
+        table.append([task, ", ".join(meets) or "–", ", ".join(others) or "–", verdict])
+    header = ["task", "rows that meet it on every seed", "the other R² rows (seeds that meet it)", "verdict"]
+    return markdown_table(header, table)
