@@ -48,13 +48,7 @@ def _cumulative(stats: pstats.Stats, names: tuple[str, ...], path_part: str | No
 
 
 def profile(bench: Bench, method: str, steps: int, top: int) -> str:
-    import r2wrap
-    from r2wrap.baselines import build
-
-    env = r2wrap.make_env(bench.task, seed=bench.seed, gamma=0.95, **bench.env_options)
-    demos = None if method == "sac" else bench.demos
-    model, callbacks = build(method, env, demos=demos, seed=bench.seed, hyper=bench.hyper(method))
-    model.learn(bench.warmup, callback=callbacks or None)
+    model, callbacks = bench.build(method)
     prof = cProfile.Profile()
     prof.enable()
     model.learn(steps, callback=callbacks or None, reset_num_timesteps=False)
@@ -70,7 +64,7 @@ def profile(bench: Bench, method: str, steps: int, top: int) -> str:
     stream = io.StringIO()
     pstats.Stats(prof, stream=stream).sort_stats("tottime").print_stats(top)
     print("\n```\n" + stream.getvalue().split("\n", 6)[-1].rstrip() + "\n```\n", file=out)
-    env.close()
+    model.env.close()
     return out.getvalue()
 
 

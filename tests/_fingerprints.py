@@ -7,6 +7,7 @@ change) with::
 
     .venv/bin/python tests/_fingerprints.py            # the toy runs (seconds)
     .venv/bin/python tests/_fingerprints.py --metaworld  # also button-press-v3 with the shipped demos
+    .venv/bin/python tests/_fingerprints.py --rerun toy/bc metaworld/bc  # only these, hyper as recorded
 
 Each run passes its whole ``hyper`` (the method's defaults when it was recorded), so a later change
 of :func:`r2wrap.baselines.defaults` does not move the fingerprint; the hyper is stored beside it.
@@ -191,15 +192,32 @@ def record(metaworld: bool) -> dict[str, Any]:
     return out
 
 
+def rerun(names: list[str]) -> dict[str, Any]:
+    """The recorded data with the fingerprints of ``names`` (``toy/NAME`` or ``metaworld/NAME``) run again.
+
+    Each keeps its recorded hyper and steps: for a change that is meant to move those runs (and
+    only those: say why in the commit).
+    """
+    data = json.loads(DATA.read_text())
+    for full in names:
+        kind, _, name = full.partition("/")
+        rec = data[kind][name]
+        run = run_toy if kind == "toy" else run_metaworld
+        rec["fingerprint"] = run(rec["method"], rec["hyper"], rec["steps"])
+        print(full, rec["fingerprint"], file=sys.stderr)
+    return data
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--metaworld", action="store_true", help="also the button-press-v3 runs (about a minute)")
+    parser.add_argument("--rerun", nargs="+", metavar="KIND/NAME", help="only these, with their recorded hyper")
     parser.add_argument("--out", type=Path, default=DATA)
     args = parser.parse_args()
     import r2wrap
 
     print(f"r2wrap from {r2wrap.__file__}", file=sys.stderr)
-    data = record(args.metaworld)
+    data = rerun(args.rerun) if args.rerun else record(args.metaworld)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
 

@@ -273,3 +273,41 @@ def test_critic_and_actor_updates_come_in_the_hooks_order() -> None:
     model._actor_step = lambda *a: (calls.append("actor"), actor_step(*a))  # type: ignore[method-assign]
     model.train(gradient_steps=5, batch_size=4)
     assert calls == ["critic", "critic", "actor", "critic", "critic", "actor", "critic"]
+
+
+def test_critic_values_and_actor_parameters_are_sb3s_forward_passes() -> None:
+    from r2wrap.baselines._sac import _dist_params, critic_values
+
+    model = SAC("MlpPolicy", _env(), policy_kwargs=dict(net_arch=[8, 8], n_critics=3), seed=0)
+    obs, act = th.randn(9, 5), th.rand(9, 2)
+    got, want = critic_values(model.critic, obs, act), model.critic(obs, act)
+    assert len(got) == 3 and all(th.equal(x, y) for x, y in zip(got, want, strict=True))
+    mean, log_std = _dist_params(model.actor, obs)
+    ref_mean, ref_log_std, _ = model.actor.get_action_dist_params(obs)
+    assert th.equal(mean, ref_mean) and th.equal(log_std, ref_log_std)
+    seen = []
+    handle = model.critic.q_networks[0][0].register_forward_hook(lambda *a: seen.append(1))
+    critic_values(model.critic, obs, act)  # a hook on a layer: torch's call, so that it runs
+    handle.remove()
+    assert seen == [1]
+
+
+def test_bc_term_from_the_policy_samples_forward_pass_is_the_separate_pass_up_to_rounding() -> None:
+    model, batch = _stir2_and_batch()
+    ref = copy.deepcopy(model)
+    ent = model._current_ent_coef()
+    for m, reuse in ((model, True), (ref, False)):
+        th.manual_seed(4)
+        a, lp = m._policy_sample(batch)
+        if not reuse:
+            m._policy_mean = None  # the actor's own deterministic forward pass for the BC term
+        m._logs.clear()
+        m._actor_step(batch, a, lp, ent)
+    assert model._logs["bc_loss"] == pytest.approx(ref._logs["bc_loss"], rel=1e-6)
+    for p, q in zip(model.actor.parameters(), ref.actor.parameters(), strict=True):
+        th.testing.assert_close(p, q, rtol=1e-6, atol=1e-7)
+    rows = batch.is_demo.reshape(-1)
+    with th.no_grad():
+        th.manual_seed(4)
+        model._policy_sample(batch)
+        assert th.equal(model._mean_action(batch.observations, rows), model.actor(batch.observations[rows], True))

@@ -10,6 +10,7 @@ included) is a set of hook implementations on this one ``train``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import defaultdict
 from typing import Any, ClassVar, NamedTuple
@@ -19,16 +20,16 @@ import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
-from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
-from stable_baselines3.sac.policies import Actor
+from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor
 from torch.distributions import Distribution, Normal
 from torch.nn import functional as F
 
 from r2wrap.transitions import Transitions
 
-__all__ = ["Batch", "HookedSAC", "sample_actions", "soft_td_target", "td_loss"]
+__all__ = ["Batch", "HookedSAC", "critic_values", "sample_actions", "soft_td_target", "td_loss"]
 
 
 class Batch(NamedTuple):
@@ -74,11 +75,13 @@ def _cat(a: Any, b: Any) -> Any:
 def cat_batches(online: Batch, demo: Batch) -> Batch:
     """Online rows first, then demo rows; ``is_demo`` marks the latter."""
     fields = [_cat(x, y) for x, y in zip(online[:-1], demo[:-1], strict=True)]
-    device = online.rewards.device
-    is_demo = th.cat(
-        [th.zeros(len(online.rewards), 1, dtype=th.bool), th.ones(len(demo.rewards), 1, dtype=th.bool)]
-    ).to(device)
-    return Batch._make([*fields, is_demo])
+    return Batch._make([*fields, _is_demo_column(len(online.rewards), len(demo.rewards), online.rewards.device)])
+
+
+@functools.lru_cache(maxsize=16)
+def _is_demo_column(n_online: int, n_demo: int, device: th.device) -> th.Tensor:
+    """The (n_online + n_demo, 1) bool column, True on the last n_demo rows (one per layout: never written to)."""
+    return th.cat([th.zeros(n_online, 1, dtype=th.bool), th.ones(n_demo, 1, dtype=th.bool)]).to(device)
 
 
 def td_loss(current_q: tuple[th.Tensor, ...], target: th.Tensor) -> th.Tensor:
@@ -140,6 +143,63 @@ def flat_training_mode(module: th.nn.Module, mode: bool) -> None:
         object.__setattr__(m, "training", mode)
 
 
+def _hooked(module: th.nn.Module) -> bool:
+    """Whether calling ``module`` runs hooks (its own or global ones) that its ``forward`` alone would skip."""
+    g = th.nn.modules.module
+    return bool(
+        module._forward_hooks
+        or module._forward_pre_hooks
+        or module._backward_hooks
+        or module._backward_pre_hooks
+        or g._global_forward_hooks
+        or g._global_forward_pre_hooks
+        or g._global_backward_hooks
+        or g._global_backward_pre_hooks
+    )
+
+
+def _forward(module: th.nn.Module, x: th.Tensor) -> th.Tensor:
+    """``module(x)``; without hooks, its ``forward`` (a ``Sequential``'s layer by layer).
+
+    Torch's module call costs a few microseconds, and SB3's small networks make a dozen of them
+    per pass: on a CPU that is a tenth of a critic's forward pass. The values are the same.
+    """
+    if _hooked(module):
+        return module(x)  # type: ignore[no-any-return]
+    if type(module) is th.nn.Sequential:
+        for layer in module:
+            x = _forward(layer, x)
+        return x
+    return module.forward(x)  # type: ignore[no-any-return]
+
+
+def critic_values(critic: Any, observations: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+    """``critic(observations, actions)``: each critic's (B, 1) values, the same values with less overhead.
+
+    Note:
+        SB3's ``ContinuousCritic.forward`` (2.9.2) is restated with each network run by
+        :func:`_forward`; any other critic (or one with hooks) is called as it is.
+    """
+    if type(critic) is not ContinuousCritic or _hooked(critic):
+        return critic(observations, actions)  # type: ignore[no-any-return]
+    with th.set_grad_enabled(not critic.share_features_extractor):  # as SB3
+        features = critic.extract_features(observations, critic.features_extractor)
+    qvalue_input = th.cat([features, actions], dim=1)
+    return tuple(_forward(q_net, qvalue_input) for q_net in critic.q_networks)
+
+
+def _dist_params(actor: Any, observations: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+    """SB3's ``Actor.get_action_dist_params`` (2.9.2, no gSDE): the mean and clamped log std, via :func:`_forward`."""
+    if type(actor).get_action_dist_params is not Actor.get_action_dist_params or actor.use_sde or _hooked(actor):
+        mean_actions, log_std, _ = actor.get_action_dist_params(observations)
+        return mean_actions, log_std
+    features = actor.extract_features(observations, actor.features_extractor)
+    latent_pi = _forward(actor.latent_pi, features)
+    mean_actions = _forward(actor.mu, latent_pi)
+    log_std = th.clamp(_forward(actor.log_std, latent_pi), LOG_STD_MIN, LOG_STD_MAX)
+    return mean_actions, log_std
+
+
 def _restated(actor: Any) -> bool:
     """Whether ``actor.action_log_prob`` is SB3's squashed-Gaussian sampling, which :func:`sample_actions` restates."""
     return (
@@ -192,7 +252,7 @@ def sample_actions(actor: Any, observations: th.Tensor) -> tuple[th.Tensor, th.T
     """
     if not _restated(actor):
         return actor.action_log_prob(observations)  # type: ignore[no-any-return]
-    mean, log_std, _ = actor.get_action_dist_params(observations)
+    mean, log_std = _dist_params(actor, observations)
     return _squashed_samples(mean, log_std, actor.action_dist.epsilon)
 
 
@@ -225,9 +285,22 @@ class HookedSAC(SAC):
         - ``_critic_updates_per_actor_update(gradient_steps) -> int``: 1 (SAC); RLPD: all of them,
           then one actor update.
         - ``_start_update(gradient_steps)``: at the start of each ``train`` call (IBRL's logging).
+        - ``_target_states(batch)``, ``_loss_states(batch)``, ``_target_pairs(batch)``: the states
+          whose soft value and the (state, action) pairs whose target value the targets read
+          (through ``_soft_value`` and ``_target_q``); they are computed together, in one pass.
 
         The extra terms are logged under ``train/<name>``, as are values passed to ``_log``.
         ``demo_relabel`` says whether :meth:`add_demonstrations` writes R² labels.
+
+        On a CPU, small networks spend most of an update in per-call overhead, so the update runs
+        SB3's computations in cheaper forms that give the same values bit for bit
+        (``tests/test_baselines_fast_paths.py`` checks each against SB3): foreach optimizer and
+        Polyak steps, the actor's sampling without distribution objects, networks run layer by
+        layer without torch's module call, one pass for every target value of an update (SAIL's
+        and SAC-fD's terms), no critic weight gradients from the actor loss, the entropy
+        coefficient's gradient without the autograd engine, one stacked loss for many critics, and
+        training mode set in a flat pass. One changes the floating-point summation order only: a BC
+        term on the actor reuses the policy sample's forward pass (:meth:`_mean_action`).
 
         ``cql_weight`` (the recipe's, default 0: SB3's update) adds a conservative term to the critic
         loss, CQL's with the policy as the action distribution (Kumar et al. 2020, CQL(ρ)):
@@ -241,6 +314,7 @@ class HookedSAC(SAC):
     cql_weight: float = 0.0
     _target_values: _TargetValues | None = None
     _policy_params: tuple[th.Tensor, th.Tensor, th.Tensor] | None = None
+    _policy_mean: tuple[th.Tensor, th.Tensor] | None = None
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -272,7 +346,7 @@ class HookedSAC(SAC):
         if ready is not None:
             return ready
         actions, log_prob = sample_actions(self.actor, observations)
-        q = th.cat(self.critic_target(observations, actions), dim=1)
+        q = th.cat(critic_values(self.critic_target, observations, actions), dim=1)
         return th.min(q, dim=1, keepdim=True)[0] - ent_coef * log_prob.reshape(-1, 1)
 
     def _target_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
@@ -280,7 +354,7 @@ class HookedSAC(SAC):
         ready = self._target_values.q(observations, actions) if self._target_values is not None else None
         if ready is not None:
             return ready
-        return th.min(th.cat(self.critic_target(observations, actions), dim=1), dim=1, keepdim=True)[0]
+        return th.min(th.cat(critic_values(self.critic_target, observations, actions), dim=1), dim=1, keepdim=True)[0]
 
     def _target_states(self, batch: Batch) -> list[th.Tensor]:
         """The states whose :meth:`_soft_value` the 1-step target reads, in the order it reads them."""
@@ -309,6 +383,20 @@ class HookedSAC(SAC):
     def _actor_q(self, q_pi: th.Tensor) -> th.Tensor:
         """The critics' (B, n) values of the policy's actions, reduced to the (B, 1) the actor maximises."""
         return th.min(q_pi, dim=1, keepdim=True)[0]
+
+    def _mean_action(self, observations: th.Tensor, rows: th.Tensor) -> th.Tensor:
+        """``actor(observations[rows], deterministic=True)``, π's squashed mean, with its gradient.
+
+        Note:
+            When this update's :meth:`_policy_sample` ran on ``observations``, its forward pass is
+            reused: ``tanh`` of the mean it computed, the same values; the actor's gradient then
+            sums the two losses' terms before the network's backward pass instead of after it (a
+            floating-point summation order), and the second forward pass is saved.
+        """
+        known = self._policy_mean
+        if known is not None and known[0] is observations:
+            return th.tanh(known[1][rows])
+        return self.actor(observations[rows], deterministic=True)  # type: ignore[no-any-return]
 
     def _log(self, key: str, value: float) -> None:
         """Log ``value`` under ``train/<key>`` (the mean over this ``train`` call)."""
@@ -361,9 +449,11 @@ class HookedSAC(SAC):
         if not _restated(self.actor):
             actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
             return actions_pi, log_prob.reshape(-1, 1)
-        mean, log_std, _ = self.actor.get_action_dist_params(batch.observations)
+        mean, log_std = _dist_params(self.actor, batch.observations)
         # kept for the critic's targets of this update (SAIL's V̄(s) reads π at the same states)
+        # and for the actor's extra losses (a BC term reads π's deterministic action there)
         self._policy_params = (batch.observations, mean.detach(), log_std.detach())
+        self._policy_mean = (batch.observations, mean)
         actions_pi, log_prob = _squashed_samples(mean, log_std, self.actor.action_dist.epsilon)
         return actions_pi, log_prob.reshape(-1, 1)
 
@@ -394,7 +484,7 @@ class HookedSAC(SAC):
         parts: Any = iter(())
         if todo:
             sizes_todo = [len(s) for s in todo]
-            mean_new, log_std_new, _ = self.actor.get_action_dist_params(th.cat(todo))
+            mean_new, log_std_new = _dist_params(self.actor, th.cat(todo))
             parts = iter(zip(mean_new.split(sizes_todo), log_std_new.split(sizes_todo), strict=True))
         params = [(known[1], known[2]) if known is not None and s is known[0] else next(parts) for s in states]
         sizes = [len(s) for s in states]
@@ -403,7 +493,7 @@ class HookedSAC(SAC):
         )
         obs = th.cat([*states, *(o for o, _ in pairs)])
         acts = th.cat([actions, *(a for _, a in pairs)])
-        q = th.min(th.cat(self.critic_target(obs, acts), dim=1), dim=1, keepdim=True)[0]
+        q = th.min(th.cat(critic_values(self.critic_target, obs, acts), dim=1), dim=1, keepdim=True)[0]
         n = sum(sizes)
         values = q[:n] - ent_coef * log_prob.reshape(-1, 1)
         return _TargetValues(
@@ -416,7 +506,7 @@ class HookedSAC(SAC):
             with th.no_grad():
                 self._target_values = self._prepare_targets(batch, ent_coef)
                 target = self._critic_target(batch, ent_coef)
-            current_q = self.critic(batch.observations, batch.actions)
+            current_q = critic_values(self.critic, batch.observations, batch.actions)
             loss = td_loss(current_q, target)
             self._log("critic_td1_loss", loss.item())
             extras = self._extra_critic_losses(batch, current_q, ent_coef)
@@ -436,7 +526,7 @@ class HookedSAC(SAC):
         """``mean_j [Q_j(s, ã) − Q_j(s, a)]``, ``ã ~ π(·|s)`` (no gradient to the actor)."""
         with th.no_grad():
             actions, _ = sample_actions(self.actor, batch.observations)
-        q_pi = self.critic(batch.observations, actions)
+        q_pi = critic_values(self.critic, batch.observations, actions)
         gap = sum((qp - q).mean() for qp, q in zip(q_pi, current_q, strict=True)) / len(current_q)
         self._log("cql_gap", gap.item())  # type: ignore[union-attr]
         return gap  # type: ignore[return-value]
@@ -449,7 +539,7 @@ class HookedSAC(SAC):
         for p in frozen:
             p.requires_grad_(False)
         try:
-            q_pi = th.cat(self.critic(batch.observations, actions_pi), dim=1)
+            q_pi = th.cat(critic_values(self.critic, batch.observations, actions_pi), dim=1)
             loss = (ent_coef * log_prob - self._actor_q(q_pi)).mean()
             self._log("actor_sac_loss", loss.item())
             for name, extra in self._extra_actor_losses(batch).items():
@@ -461,6 +551,7 @@ class HookedSAC(SAC):
         finally:
             for p in frozen:
                 p.requires_grad_(True)
+            self._policy_mean = None
         self.actor.optimizer.step()
 
     def _target_update(self) -> None:
@@ -521,7 +612,7 @@ class HookedSAC(SAC):
             self.logger.record(f"train/{key}", np.mean(values))
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_logs", "_target_values", "_policy_params"]
+        return [*super()._excluded_save_params(), "_logs", "_target_values", "_policy_params", "_policy_mean"]
 
 
 def _critic_own_parameters(critic: Any) -> list[th.Tensor]:

@@ -8,7 +8,7 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 
 from r2wrap.baselines._buffers import DemoSuccesses, recording_buffer_class
-from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches
+from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches, critic_values
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.sb3.demo_mix import demo_rows, validate_demo_fraction
@@ -169,12 +169,12 @@ class SACBC(HookedSAC):
             return out
         rows = batch.is_demo.reshape(-1)
         obs, demo_actions = batch.observations[rows], batch.actions[rows]
-        pi = self.actor(obs, deterministic=True)
+        pi = self._mean_action(batch.observations, rows)
         keep = None
         if self.q_filter:
             with th.no_grad():
-                q_demo = th.min(th.cat(self.critic(obs, demo_actions), dim=1), dim=1)[0]
-                q_pi = th.min(th.cat(self.critic(obs, pi), dim=1), dim=1)[0]
+                q_demo = th.min(th.cat(critic_values(self.critic, obs, demo_actions), dim=1), dim=1)[0]
+                q_pi = th.min(th.cat(critic_values(self.critic, obs, pi), dim=1), dim=1)[0]
                 keep = q_demo > q_pi
             self._log("q_filter_pass", keep.float().mean().item())
         loss = bc_loss(pi, demo_actions, keep)

@@ -21,7 +21,7 @@ from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._sac import Batch, HookedSAC, sample_actions
+from r2wrap.baselines._sac import Batch, HookedSAC, critic_values, sample_actions
 from r2wrap.baselines.bc import bc_loss
 from r2wrap.baselines.rlpd import LayerNormSACPolicy
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
@@ -327,13 +327,13 @@ class IBRL(HookedSAC):
         discounts = batch.discounts if batch.discounts is not None else self.gamma
         next_obs = batch.next_observations
         a_rl, log_prob = sample_actions(self.actor, next_obs)
-        q_rl = th.min(th.cat(self.critic_target(next_obs, a_rl), dim=1), dim=1, keepdim=True)[0]
+        q_rl = th.min(th.cat(critic_values(self.critic_target, next_obs, a_rl), dim=1), dim=1, keepdim=True)[0]
         log_prob = log_prob.reshape(-1, 1)
         if not bool(self.bc_actor.trained):  # train() before learn(): SAC's target
             q_bc = th.full_like(q_rl, -th.inf)
         else:
             a_bc = self.bc_actor(next_obs)
-            q_bc = th.min(th.cat(self.critic_target(next_obs, a_bc), dim=1), dim=1, keepdim=True)[0]
+            q_bc = th.min(th.cat(critic_values(self.critic_target, next_obs, a_bc), dim=1), dim=1, keepdim=True)[0]
         self._log("bc_chosen_target", (q_bc > q_rl - ent_coef * log_prob).float().mean().item())
         return ibrl_td_target(batch.rewards, batch.dones, discounts, q_rl, log_prob, q_bc, ent_coef)
 
@@ -359,7 +359,7 @@ class IBRL(HookedSAC):
         if self.lambda_bc == 0 or batch.is_demo is None:
             return out
         rows = batch.is_demo.reshape(-1)
-        loss = bc_loss(self.actor(batch.observations[rows], deterministic=True), batch.actions[rows])
+        loss = bc_loss(self._mean_action(batch.observations, rows), batch.actions[rows])
         self._log("bc_loss", loss.item())
         return {**out, "bc_term": self.lambda_bc * loss}
 
