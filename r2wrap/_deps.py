@@ -14,6 +14,7 @@ _EXTRA_OF = {
     "matplotlib": "sb3",
     "yaml": "sb3",
     "tensorboard": "sb3",
+    "statsmodels": "sb3",
     "minari": "minari",
     "h5py": "minari",
     "metaworld": "metaworld",

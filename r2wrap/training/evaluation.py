@@ -26,7 +26,13 @@ Predict = Callable[[Any], Any]
 
 
 def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of a success rate (95 % by default).
+    """The Wilson score interval of a success rate (95 % by default), by statsmodels' ``proportion_confint``.
+
+    Note:
+        ``z`` is the normal quantile, 1.96 for the 95 % interval as it is usually written (and as
+        every ``curve.csv`` was written with); statsmodels takes the two-sided ``alpha`` instead,
+        ``1 − erf(z / √2)`` (0.04999579 for 1.96), from which it gets 1.96 back to the last bit. No
+        episodes give the whole range [0, 1].
 
     Example:
         >>> [round(x, 3) for x in wilson_interval(45, 50)]
@@ -36,11 +42,11 @@ def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[flo
     """
     if episodes <= 0:
         return 0.0, 1.0
-    p = successes / episodes
-    denom = 1 + z * z / episodes
-    centre = (p + z * z / (2 * episodes)) / denom
-    half = z * math.sqrt(p * (1 - p) / episodes + z * z / (4 * episodes * episodes)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    proportion = require("statsmodels.stats.proportion")
+    low, high = proportion.proportion_confint(
+        successes, episodes, alpha=1 - math.erf(z / math.sqrt(2)), method="wilson"
+    )
+    return max(0.0, float(low)), min(1.0, float(high))
 
 
 def evaluate_success(
