@@ -104,6 +104,10 @@ class SuccessEvalCallback(BaseCallback):
         Wilson interval —, ``mean_return``, ``mean_length``, ``eval_seconds``, plus ``extra()``) and
         logs ``eval/success_rate`` and ``eval/mean_length`` to the SB3 logger (TensorBoard). A
         resumed run passes the history it restored: the next evaluation follows the last one.
+        Not SB3's ``EvalCallback``: that one steps one eval env kept for the whole run (its state
+        and the global generators carry over from one evaluation to the next), counts ``eval_freq``
+        in ``on_step`` calls (steps / ``n_envs``) rather than env steps, reports a mean return
+        without an interval, and has no history to resume from.
 
     Args:
         make_env: builds the eval env.

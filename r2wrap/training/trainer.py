@@ -27,7 +27,7 @@ from r2wrap.training.state import find_schedules, load_state, save_state
 
 require("stable_baselines3")
 
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback, ProgressBarCallback  # noqa: E402
 
 from r2wrap.sb3._gamma import check_buffer_gamma  # noqa: E402
 
@@ -53,17 +53,24 @@ class TrainResult:
         return float(self.history[-1]["success_rate"])
 
 
-class _Progress(BaseCallback):
-    """A tqdm bar over the run's steps, showing the latest success rate."""
+class _Progress(ProgressBarCallback):
+    """SB3's progress bar over the whole run (a resumed run starts at its step), showing the latest success rate.
+
+    Note:
+        SB3's bar counts this ``learn()`` call's steps, one ``num_envs`` per ``on_step``, on a
+        ``tqdm.rich`` display; this one is plain tqdm on stderr (the lines ``r2wrap train`` prints stay
+        readable), set to ``num_timesteps`` at every step, so a resumed run and a learner without env
+        rollouts (``bconly``) count right. SB3's closing (refresh, close) is kept.
+    """
 
     def __init__(self, total: int, enabled: bool, desc: str) -> None:
         super().__init__()
         self.total, self.enabled, self.desc = total, enabled, desc
-        self.bar: Any = None
+        self.pbar: Any = None
 
     def _on_training_start(self) -> None:
         tqdm = require("tqdm").tqdm
-        self.bar = tqdm(
+        self.pbar = tqdm(
             total=self.total,
             initial=self.num_timesteps,
             unit="step",
@@ -74,18 +81,18 @@ class _Progress(BaseCallback):
         )
 
     def show(self, row: dict[str, Any]) -> None:
-        if self.bar is not None:
-            self.bar.set_postfix(success=f"{row['success_rate']:.2f}", at=row["step"], refresh=True)
+        if self.pbar is not None:
+            self.pbar.set_postfix(success=f"{row['success_rate']:.2f}", at=row["step"], refresh=True)
 
     def _on_step(self) -> bool:
-        if self.bar is not None:
-            self.bar.update(self.num_timesteps - self.bar.n)
+        if self.pbar is not None:
+            self.pbar.update(self.num_timesteps - self.pbar.n)
         return True
 
     def _on_training_end(self) -> None:
-        if self.bar is not None:
-            self.bar.update(self.num_timesteps - self.bar.n)
-            self.bar.close()
+        if self.pbar is not None:
+            self.pbar.update(self.num_timesteps - self.pbar.n)
+            super()._on_training_end()
 
 
 class _Checkpoints(BaseCallback):
@@ -95,7 +102,12 @@ class _Checkpoints(BaseCallback):
         SB3 calls ``on_step`` before it stores the transition and before the gradient step, so the
         checkpoint is written at the next ``on_rollout_start``, when step k is fully processed
         (stored, relabelled, trained on); resuming then starts with step k+1 exactly. A learner
-        without env rollouts (``bconly``) is checkpointed in ``on_step``.
+        without env rollouts (``bconly``) is checkpointed in ``on_step``. Not SB3's
+        ``CheckpointCallback``: that one saves the model (and optionally the buffer) inside
+        ``on_step``, every ``save_freq`` calls, into files written in place; a resume from it would
+        miss the step being processed, and a crash mid-write leaves a broken file.
+        ``save`` writes the whole run state crash-safely instead
+        (:func:`r2wrap.training.checkpoint.write_checkpoint`: a temporary folder, renamed).
     """
 
     def __init__(self, save: Callable[[bool], Path], every: int) -> None:
