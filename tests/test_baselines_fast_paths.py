@@ -22,7 +22,8 @@ from torch import nn
 from torch.nn import functional as F
 
 from r2wrap.baselines import RLPD, STIR2
-from r2wrap.baselines._sac import Batch, HookedSAC, flat_training_mode, sample_actions, td_loss
+from r2wrap.baselines._fast import flat_training_mode, sample_actions
+from r2wrap.baselines._sac import Batch, HookedSAC, td_loss
 from r2wrap.baselines._toy import toy_demos
 from r2wrap.baselines.rlpd import LayerNormContinuousCritic, LayerNormSACPolicy
 from r2wrap.testing.envs import TaggedEnv
@@ -276,13 +277,13 @@ def test_critic_and_actor_updates_come_in_the_hooks_order() -> None:
 
 
 def test_critic_values_and_actor_parameters_are_sb3s_forward_passes() -> None:
-    from r2wrap.baselines._sac import _dist_params, critic_values
+    from r2wrap.baselines._fast import critic_values, dist_params
 
     model = SAC("MlpPolicy", _env(), policy_kwargs=dict(net_arch=[8, 8], n_critics=3), seed=0)
     obs, act = th.randn(9, 5), th.rand(9, 2)
     got, want = critic_values(model.critic, obs, act), model.critic(obs, act)
     assert len(got) == 3 and all(th.equal(x, y) for x, y in zip(got, want, strict=True))
-    mean, log_std = _dist_params(model.actor, obs)
+    mean, log_std = dist_params(model.actor, obs)
     ref_mean, ref_log_std, _ = model.actor.get_action_dist_params(obs)
     assert th.equal(mean, ref_mean) and th.equal(log_std, ref_log_std)
     seen = []

@@ -32,6 +32,7 @@ from torch.distributions.utils import _standard_normal
 
 RESTATED_FROM = "2.9.2"
 _HOOKED = "r2wrap.baselines._sac"
+_FAST = "r2wrap.baselines._fast"
 #: What r2wrap restates -> (the function, sha256 of its ``inspect.getsource`` in SB3 2.9.2 / torch, where).
 RESTATED: dict[str, tuple[Any, str, str]] = {
     "SAC.train": (
@@ -42,7 +43,7 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
     "ContinuousCritic.forward": (
         ContinuousCritic.forward,
         "4ca87cecd2b49c96f297df5e3b7ef1688c33980a53d8b90dfa47455deee95055",
-        f"{_HOOKED}.critic_values and r2wrap.baselines.rlpd.LayerNormContinuousCritic.forward",
+        f"{_FAST}.critic_values and r2wrap.baselines.rlpd.LayerNormContinuousCritic.forward",
     ),
     "ContinuousCritic.q1_forward": (
         ContinuousCritic.q1_forward,
@@ -57,12 +58,12 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
     "Actor.get_action_dist_params": (
         Actor.get_action_dist_params,
         "63d37856ae4b06fdb910b739b02d523ad9ad27a5980a2b55ba4893141964b354",
-        f"{_HOOKED}._dist_params",
+        f"{_FAST}.dist_params",
     ),
     "Actor.action_log_prob": (
         Actor.action_log_prob,
         "302263a5b73bcb41ddd41b61a6c49b609067cf7adf2431fdc8aaa2ee0e124465",
-        f"{_HOOKED}.sample_actions",
+        f"{_FAST}.sample_actions",
     ),
     "Actor.forward": (
         Actor.forward,
@@ -72,17 +73,17 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
     "SquashedDiagGaussianDistribution.log_prob_from_params": (
         SquashedDiagGaussianDistribution.log_prob_from_params,
         "76c43ef938ddacb6ba90bf29f780f35ed196b24a852be577c5c074aca6c57abb",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "SquashedDiagGaussianDistribution.sample": (
         SquashedDiagGaussianDistribution.sample,
         "be8a3ac269d12faa1d6a22ea9115f2c0cad5656f0aeb4da609db340471675452",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "SquashedDiagGaussianDistribution.log_prob": (
         SquashedDiagGaussianDistribution.log_prob,
         "6b3d300d961d4cc6bca080fd7a4132e044fcf099b8fb165bb84d5639ae4e571f",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "SquashedDiagGaussianDistribution.mode": (
         SquashedDiagGaussianDistribution.mode,
@@ -92,22 +93,22 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
     "DiagGaussianDistribution.proba_distribution": (
         DiagGaussianDistribution.proba_distribution,
         "ae7e9a25bc2f65d7d214b222f424ccf1833925da26292c986d04288d5c9b82d3",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "DiagGaussianDistribution.actions_from_params": (
         DiagGaussianDistribution.actions_from_params,
         "1cb277bb2cf89dcf5cb6e184c399db67ef8ff44d06d31688b6d307e911bd3fb4",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "DiagGaussianDistribution.log_prob": (
         DiagGaussianDistribution.log_prob,
         "b9fff6ca39b95bc9803bafecff85fbe9e4f18a3f4ad8cbd6f66db98d68569dea",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "DiagGaussianDistribution.sample": (
         DiagGaussianDistribution.sample,
         "0d473817b136a0b706a513b4b4dcbe52d5f61cf231ea810d7d53995f8e0cfd9e",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "DiagGaussianDistribution.mode": (
         DiagGaussianDistribution.mode,
@@ -117,18 +118,18 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
     "sum_independent_dims": (
         sum_independent_dims,
         "776b3f88ba1623ffa15162021c02a2b6284483f32af21c081d4f77f426d74f54",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     # torch's Normal, which SB3's distribution builds (torch 2.13)
     "torch Normal.rsample": (
         Normal.rsample,
         "3917a2049f93a178daea5c16d3fe6da419e139d0ae48e92be8abfd26ba1bc94b",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "torch Normal.log_prob": (
         Normal.log_prob,
         "5926b48dceb852134bbf9eb11a5049f91598fb240b129bf8a108e7050a4867b3",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
     "torch Normal.mean": (
         Normal.mean.fget,
@@ -138,7 +139,7 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
     "torch _standard_normal": (
         _standard_normal,
         "420c2c4ce5973cfbf406910d229e52f3070fffd4e556c160c31c1ec8bbb90db1",
-        f"{_HOOKED}._squashed_samples",
+        f"{_FAST}.squashed_samples",
     ),
 }
 

@@ -11,7 +11,6 @@ included) is a set of hook implementations on this one ``train``.
 from __future__ import annotations
 
 import functools
-import math
 from collections import defaultdict
 from typing import Any, ClassVar, NamedTuple
 
@@ -19,17 +18,23 @@ import numpy as np
 import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
-from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
-from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
-from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor
-from torch.distributions import Distribution, Normal
 from torch.nn import functional as F
 
+from r2wrap.baselines._fast import (
+    critic_values,
+    dist_params,
+    flat_training_mode,
+    foreach_optimizers,
+    sample_actions,
+    sb3_squashed_actor,
+    squashed_samples,
+)
 from r2wrap.transitions import Transitions
 
-__all__ = ["Batch", "HookedSAC", "critic_values", "sample_actions", "soft_td_target", "td_loss"]
+__all__ = ["Batch", "HookedSAC", "soft_td_target", "td_loss"]
 
 
 class Batch(NamedTuple):
@@ -122,138 +127,6 @@ def soft_td_target(
                 [0.]])
     """
     return rewards + (1 - dones) * discounts * (next_q - ent_coef * next_log_prob)
-
-
-_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
-_MODULE_TRAIN = th.nn.Module.train
-
-
-def flat_training_mode(module: th.nn.Module, mode: bool) -> None:
-    """``module.train(mode)``: every submodule's ``training`` flag set, in one flat pass.
-
-    Torch's ``train`` recurses module by module; SB3 calls it twice an env step (acting, then
-    training), and on a small SAC policy the recursion costs more than twice this pass. A module
-    with its own ``train`` (or a mode that is not a bool) gets torch's call instead.
-    """
-    modules = list(module.modules())
-    if not isinstance(mode, bool) or any(type(m).train is not _MODULE_TRAIN for m in modules):
-        module.train(mode)
-        return
-    for m in modules:
-        object.__setattr__(m, "training", mode)
-
-
-def _hooked(module: th.nn.Module) -> bool:
-    """Whether calling ``module`` runs hooks (its own or global ones) that its ``forward`` alone would skip."""
-    g = th.nn.modules.module
-    return bool(
-        module._forward_hooks
-        or module._forward_pre_hooks
-        or module._backward_hooks
-        or module._backward_pre_hooks
-        or g._global_forward_hooks
-        or g._global_forward_pre_hooks
-        or g._global_backward_hooks
-        or g._global_backward_pre_hooks
-    )
-
-
-def _forward(module: th.nn.Module, x: th.Tensor) -> th.Tensor:
-    """``module(x)``; without hooks, its ``forward`` (a ``Sequential``'s layer by layer).
-
-    Torch's module call costs a few microseconds, and SB3's small networks make a dozen of them
-    per pass: on a CPU that is a tenth of a critic's forward pass. The values are the same.
-    """
-    if _hooked(module):
-        return module(x)  # type: ignore[no-any-return]
-    if type(module) is th.nn.Sequential:
-        for layer in module:
-            x = _forward(layer, x)
-        return x
-    return module.forward(x)  # type: ignore[no-any-return]
-
-
-def critic_values(critic: Any, observations: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
-    """``critic(observations, actions)``: each critic's (B, 1) values, the same values with less overhead.
-
-    Note:
-        SB3's ``ContinuousCritic.forward`` (2.9.2) is restated with each network run by
-        :func:`_forward`; any other critic (or one with hooks) is called as it is.
-    """
-    if type(critic) is not ContinuousCritic or _hooked(critic):
-        return critic(observations, actions)  # type: ignore[no-any-return]
-    with th.set_grad_enabled(not critic.share_features_extractor):  # as SB3
-        features = critic.extract_features(observations, critic.features_extractor)
-    qvalue_input = th.cat([features, actions], dim=1)
-    return tuple(_forward(q_net, qvalue_input) for q_net in critic.q_networks)
-
-
-def _dist_params(actor: Any, observations: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-    """SB3's ``Actor.get_action_dist_params`` (2.9.2, no gSDE): the mean and clamped log std, via :func:`_forward`."""
-    if type(actor).get_action_dist_params is not Actor.get_action_dist_params or actor.use_sde or _hooked(actor):
-        mean_actions, log_std, _ = actor.get_action_dist_params(observations)
-        return mean_actions, log_std
-    features = actor.extract_features(observations, actor.features_extractor)
-    latent_pi = _forward(actor.latent_pi, features)
-    mean_actions = _forward(actor.mu, latent_pi)
-    log_std = th.clamp(_forward(actor.log_std, latent_pi), LOG_STD_MIN, LOG_STD_MAX)
-    return mean_actions, log_std
-
-
-def _restated(actor: Any) -> bool:
-    """Whether ``actor.action_log_prob`` is SB3's squashed-Gaussian sampling, which :func:`sample_actions` restates."""
-    return (
-        type(actor).action_log_prob is Actor.action_log_prob
-        and not actor.use_sde
-        and type(actor.action_dist) is SquashedDiagGaussianDistribution
-    )
-
-
-def _squashed_samples(
-    mean: th.Tensor, log_std: th.Tensor, epsilon: float, sizes: list[int] | None = None
-) -> tuple[th.Tensor, th.Tensor]:
-    """SB3's ``SquashedDiagGaussianDistribution.log_prob_from_params`` without the distribution objects.
-
-    The operations of SB3 2.9.2 (``proba_distribution``, ``sample``, ``log_prob``) and of torch's
-    ``Normal`` (``rsample``, ``log_prob``), one for one, so the values and gradients are the same
-    bit for bit; building the two distribution objects is a third of the cost of a sample on a
-    small network. With ``sizes`` the rows are that many groups whose noise is drawn one group
-    after another, as separate calls would draw it.
-    """
-    std = th.ones_like(mean) * log_std.exp()
-    if Distribution._validate_args and not bool(((mean == mean) & (std > 0)).all()):
-        Normal(mean, std, validate_args=True)  # torch's own error for the invalid parameters
-    if sizes is None:
-        eps = th.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_()
-    else:  # one draw per group, in order: what torch's generator gives separate samples
-        eps = th.cat([th.empty((n, *mean.shape[1:]), dtype=mean.dtype, device=mean.device).normal_() for n in sizes])
-    gaussian = mean + eps * std
-    actions = th.tanh(gaussian)
-    log_prob = (-((gaussian - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI).sum(dim=1)
-    log_prob -= th.sum(th.log(1 - actions**2 + epsilon), dim=1)
-    return actions, log_prob
-
-
-def sample_actions(actor: Any, observations: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-    """``actor.action_log_prob(observations)``: ``ã ~ π(·|s)`` and ``log π(ã|s)``, the same values, faster.
-
-    Note:
-        For SB3's SAC actor (squashed Gaussian, no gSDE) the sampling is restated without the
-        distribution objects (:func:`_squashed_samples`); any other actor's own method is called.
-
-    Example:
-        >>> from r2wrap.testing.envs import TaggedEnv
-        >>> actor = SAC("MlpPolicy", TaggedEnv(), policy_kwargs=dict(net_arch=[8]), seed=0).actor
-        >>> obs = th.rand(4, 3)
-        >>> _ = th.manual_seed(1); a, lp = actor.action_log_prob(obs)
-        >>> _ = th.manual_seed(1); b, lq = sample_actions(actor, obs)
-        >>> th.equal(a, b) and th.equal(lp, lq)
-        True
-    """
-    if not _restated(actor):
-        return actor.action_log_prob(observations)  # type: ignore[no-any-return]
-    mean, log_std = _dist_params(actor, observations)
-    return _squashed_samples(mean, log_std, actor.action_dist.epsilon)
 
 
 class _TargetValues(NamedTuple):
@@ -446,15 +319,15 @@ class HookedSAC(SAC):
         """``ã ~ π(·|s)`` on the batch's states and its (B, 1) log-probability, for the actor and α losses."""
         if self.use_sde:  # `log_std` may have changed since the last update: new noise, as SB3
             self.actor.reset_noise()
-        if not _restated(self.actor):
+        if not sb3_squashed_actor(self.actor):
             actions_pi, log_prob = self.actor.action_log_prob(batch.observations)
             return actions_pi, log_prob.reshape(-1, 1)
-        mean, log_std = _dist_params(self.actor, batch.observations)
+        mean, log_std = dist_params(self.actor, batch.observations)
         # kept for the critic's targets of this update (SAIL's V̄(s) reads π at the same states)
         # and for the actor's extra losses (a BC term reads π's deterministic action there)
         self._policy_params = (batch.observations, mean.detach(), log_std.detach())
         self._policy_mean = (batch.observations, mean)
-        actions_pi, log_prob = _squashed_samples(mean, log_std, self.actor.action_dist.epsilon)
+        actions_pi, log_prob = squashed_samples(mean, log_std, self.actor.action_dist.epsilon)
         return actions_pi, log_prob.reshape(-1, 1)
 
     def _prepare_targets(self, batch: Batch, ent_coef: th.Tensor) -> _TargetValues | None:
@@ -475,7 +348,7 @@ class HookedSAC(SAC):
             len(states) + len(pairs) < 2
             or len({id(s) for s in states}) < len(states)  # one tensor twice: two samples, not one value
             or type(self)._soft_value is not HookedSAC._soft_value
-            or not _restated(self.actor)
+            or not sb3_squashed_actor(self.actor)
             or not all(isinstance(t, th.Tensor) for t in [*states, *(x for pair in pairs for x in pair)])
         ):
             return None
@@ -484,11 +357,11 @@ class HookedSAC(SAC):
         parts: Any = iter(())
         if todo:
             sizes_todo = [len(s) for s in todo]
-            mean_new, log_std_new = _dist_params(self.actor, th.cat(todo))
+            mean_new, log_std_new = dist_params(self.actor, th.cat(todo))
             parts = iter(zip(mean_new.split(sizes_todo), log_std_new.split(sizes_todo), strict=True))
         params = [(known[1], known[2]) if known is not None and s is known[0] else next(parts) for s in states]
         sizes = [len(s) for s in states]
-        actions, log_prob = _squashed_samples(
+        actions, log_prob = squashed_samples(
             th.cat([m for m, _ in params]), th.cat([ls for _, ls in params]), self.actor.action_dist.epsilon, sizes
         )
         obs = th.cat([*states, *(o for o, _ in pairs)])
@@ -584,7 +457,7 @@ class HookedSAC(SAC):
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
         self._update_learning_rate(optimizers)
-        _foreach_optimizers(optimizers)
+        foreach_optimizers(optimizers)
         self._logs = defaultdict(list)
         self._start_update(gradient_steps)
         k = max(1, self._critic_updates_per_actor_update(gradient_steps))
@@ -621,16 +494,3 @@ def _critic_own_parameters(critic: Any) -> list[th.Tensor]:
     if optimizer is None:  # a stand-in critic without an optimizer (the tests' stubs)
         return []
     return [p for group in optimizer.param_groups for p in group["params"] if p.requires_grad]
-
-
-def _foreach_optimizers(optimizers: list[Any]) -> None:
-    """Run the optimizers' per-tensor updates as foreach calls where the user has not chosen.
-
-    Torch's Adam (and its kin) picks the foreach implementation only for CUDA tensors; on a CPU it
-    loops over the tensors in Python. The foreach form makes the same operations per tensor (the
-    same values, bit for bit), with less Python per step.
-    """
-    for optimizer in optimizers:
-        for group in optimizer.param_groups:
-            if group.get("foreach", False) is None and not group.get("fused") and not group.get("differentiable"):
-                group["foreach"] = True

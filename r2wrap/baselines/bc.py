@@ -8,7 +8,8 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 
 from r2wrap.baselines._buffers import DemoSuccesses, recording_buffer_class
-from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches, critic_values
+from r2wrap.baselines._fast import critic_values
+from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.sb3.demo_mix import demo_rows, validate_demo_fraction

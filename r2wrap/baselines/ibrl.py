@@ -21,7 +21,8 @@ from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._sac import Batch, HookedSAC, critic_values, sample_actions
+from r2wrap.baselines._fast import critic_values, sample_actions
+from r2wrap.baselines._sac import Batch, HookedSAC
 from r2wrap.baselines.bc import bc_loss
 from r2wrap.baselines.rlpd import LayerNormSACPolicy
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError

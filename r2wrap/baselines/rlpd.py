@@ -23,7 +23,8 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._sac import HookedSAC, _foreach_optimizers, flat_training_mode, sample_actions
+from r2wrap.baselines._fast import flat_training_mode, foreach_optimizers, sample_actions
+from r2wrap.baselines._sac import HookedSAC
 from r2wrap.errors import InvalidParameterError
 
 __all__ = [
@@ -199,7 +200,7 @@ class LayerNormSACPolicy(SACPolicy):
 
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)
-        _foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
+        foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
 
     def set_training_mode(self, mode: bool) -> None:
         """SB3's (``self.train(mode)``), in one flat pass over the modules."""
@@ -216,7 +217,7 @@ class LayerNormTD3Policy(TD3Policy):
 
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)
-        _foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
+        foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
 
     def set_training_mode(self, mode: bool) -> None:
         """SB3's (``self.train(mode)``), in one flat pass over the modules."""
