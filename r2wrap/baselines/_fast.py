@@ -168,9 +168,11 @@ def foreach_optimizers(optimizers: list[Any]) -> None:
 
     Torch's Adam (and its kin) picks the foreach implementation only for CUDA tensors; on a CPU it
     loops over the tensors in Python. The foreach form makes the same operations per tensor (the
-    same values, bit for bit), with less Python per step.
+    same values, bit for bit), with less Python per step; for a single tensor (SAC's entropy
+    coefficient) the loop is the cheaper one and stays.
     """
     for optimizer in optimizers:
         for group in optimizer.param_groups:
-            if group.get("foreach", False) is None and not group.get("fused") and not group.get("differentiable"):
+            chosen = group.get("foreach", False) is not None or group.get("fused") or group.get("differentiable")
+            if not chosen and len(group["params"]) > 1:
                 group["foreach"] = True
