@@ -47,8 +47,9 @@ def test_hooked_sac_is_sb3_sac_update() -> None:
         th.manual_seed(7)
         m.train(gradient_steps=5, batch_size=8)
     for pa, pb in zip(a.policy.parameters(), b.policy.parameters(), strict=True):
-        th.testing.assert_close(pa, pb)
-    th.testing.assert_close(a.log_ent_coef, b.log_ent_coef)
+        assert th.equal(pa, pb)  # bit for bit: the same operations in the same order
+    assert th.equal(a.log_ent_coef, b.log_ent_coef)
+    assert a.logger.name_to_value.keys() <= b.logger.name_to_value.keys()  # SB3's logged keys, and more
 
 
 def test_peek_env_indices_matches_sb3_draws() -> None:
