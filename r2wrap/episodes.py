@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
@@ -10,10 +11,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from r2wrap._validate import check_int
-from r2wrap.bound import default_bonus, validate_horizon
+from r2wrap.bound import validate_horizon
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
 from r2wrap.schedule import BonusSchedule
+from r2wrap.schedule import make_schedule as _make_schedule  # not bound as make_schedule: see __getattr__
 
 __all__ = [
     "Episode",
@@ -22,7 +24,6 @@ __all__ = [
     "episode_end",
     "episode_ends",
     "last_step_flags",
-    "make_schedule",
 ]
 
 
@@ -158,38 +159,6 @@ def last_step_flags(
     return terminal, cut
 
 
-def make_schedule(
-    schedule: BonusSchedule | None,
-    bonus: float | None,
-    horizon: int,
-    success_reward: float,
-    gamma: float | None,
-    *,
-    owner: str = "BonusSchedule",
-    **schedule_kwargs: Any,
-) -> BonusSchedule:
-    """The schedule given, or a new one whose bonus defaults to the largest eq. (1) allows.
-
-    Note:
-        Without ``bonus`` and ``gamma`` the undiscounted bound is used with an
-        :class:`~r2wrap.errors.UndiscountedBoundWarning` naming ``owner``
-        (:func:`r2wrap.bound.default_bonus`).
-
-    Example:
-        >>> round(make_schedule(None, None, 5, 100.0, 0.95).bonus, 2)
-        17.1
-    """
-    if schedule is not None:
-        if bonus is not None or schedule_kwargs:
-            raise InvalidParameterError(
-                "pass either `schedule` or `bonus`/schedule options, not both. "
-                f"Received schedule={schedule!r} and bonus={bonus!r}, options {sorted(schedule_kwargs)}"
-            )
-        return schedule
-    b = default_bonus(success_reward, horizon, gamma, owner=owner, stacklevel=4) if bonus is None else bonus
-    return BonusSchedule(b, success_reward=success_reward, horizon=horizon, gamma=gamma, **schedule_kwargs)
-
-
 @dataclass
 class Episode:
     """A finished episode, relabelled.
@@ -274,7 +243,7 @@ class EpisodeRelabeler:
         self.n_envs = check_int("n_envs", n_envs)
         self.horizon = validate_horizon(horizon)
         self.mode = validate_mode(mode)
-        self.schedule = make_schedule(
+        self.schedule = _make_schedule(
             schedule, bonus, self.horizon, success_reward, gamma, owner="EpisodeRelabeler", **schedule_kwargs
         )
         self._steps: list[list[dict[str, Any]]] = [[] for _ in range(n_envs)]
@@ -391,3 +360,16 @@ class EpisodeRelabeler:
         """How many steps the running episode of ``env_index`` holds."""
         self._check_index(env_index)
         return len(self._rewards[env_index])
+
+
+def __getattr__(name: str) -> Any:
+    # make_schedule moved to r2wrap.schedule; the old path hands it on, with a warning, for one release.
+    if name == "make_schedule":
+        warnings.warn(
+            "r2wrap.episodes.make_schedule moved to r2wrap.schedule.make_schedule; "
+            "the old import path will be removed in the next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return _make_schedule
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,10 +7,10 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from r2wrap._validate import check_int, check_interval
-from r2wrap.bound import check_bonus, validate_bonus, validate_gamma
+from r2wrap.bound import check_bonus, default_bonus, validate_bonus, validate_gamma
 from r2wrap.errors import InvalidParameterError
 
-__all__ = ["BonusSchedule"]
+__all__ = ["BonusSchedule", "make_schedule"]
 
 
 class BonusSchedule:
@@ -190,3 +190,47 @@ class BonusSchedule:
             f"BonusSchedule(bonus={self.bonus}, value={self.value:.4g}, success_rate={self.success_rate:.3f}, "
             f"episodes={self.episodes}, decay_factor={self.decay_factor:.3f})"
         )
+
+
+def make_schedule(
+    schedule: BonusSchedule | None,
+    bonus: float | None,
+    horizon: int,
+    success_reward: float,
+    gamma: float | None,
+    *,
+    owner: str = "BonusSchedule",
+    **schedule_kwargs: Any,
+) -> BonusSchedule:
+    """The schedule given, or a new one whose bonus defaults to the largest eq. (1) allows.
+
+    Note:
+        Without ``bonus`` and ``gamma`` the undiscounted bound is used with an
+        :class:`~r2wrap.errors.UndiscountedBoundWarning` naming ``owner``
+        (:func:`r2wrap.bound.default_bonus`).
+
+    Example:
+        >>> round(make_schedule(None, None, 5, 100.0, 0.95).bonus, 2)
+        17.1
+
+    Args:
+        schedule: a learner's schedule, returned as is (then no bonus or options may be given).
+        bonus: b, or None for the bound of eq. (1) (:func:`r2wrap.bound.default_bonus`).
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
+        success_reward: R (> 0).
+        gamma: the learner's discount in (0, 1], or None for the undiscounted bound.
+        owner: who asks, named in the warning of an undiscounted default.
+        schedule_kwargs: :class:`BonusSchedule`'s other options (``window``, ``patience``, ...).
+
+    Raises:
+        InvalidParameterError: a schedule together with a bonus or options, or a bad R, L, b or γ.
+    """
+    if schedule is not None:
+        if bonus is not None or schedule_kwargs:
+            raise InvalidParameterError(
+                "pass either `schedule` or `bonus`/schedule options, not both. "
+                f"Received schedule={schedule!r} and bonus={bonus!r}, options {sorted(schedule_kwargs)}"
+            )
+        return schedule
+    b = default_bonus(success_reward, horizon, gamma, owner=owner, stacklevel=4) if bonus is None else bonus
+    return BonusSchedule(b, success_reward=success_reward, horizon=horizon, gamma=gamma, **schedule_kwargs)

@@ -11,10 +11,10 @@ import numpy as np
 
 from r2wrap._validate import check_flag
 from r2wrap.bound import default_bonus, max_bonus, validate_gamma, validate_horizon, validate_success_reward
-from r2wrap.episodes import EpisodeEnd, episode_end, make_schedule
+from r2wrap.episodes import EpisodeEnd, episode_end
 from r2wrap.errors import InvalidParameterError, MissingSuccessSignalError
 from r2wrap.relabel import Mode, relabel_rewards, validate_mode
-from r2wrap.schedule import BonusSchedule
+from r2wrap.schedule import BonusSchedule, make_schedule
 from r2wrap.success import SUCCESS_KEYS, read_success
 
 __all__ = ["SUCCESS_KEYS", "RewardRelabelWrapper"]

@@ -127,3 +127,11 @@ def test_zeta_reference_loop_over_a_partly_filled_window() -> None:
 def test_a_gamma_above_one_is_refused_with_the_value_received() -> None:
     with pytest.raises(InvalidParameterError, match="Received 1.5"):
         BonusSchedule(5.0, gamma=1.5)
+
+
+def test_make_schedule_lives_in_schedule_and_its_old_path_warns() -> None:
+    from r2wrap.schedule import make_schedule
+
+    with pytest.warns(DeprecationWarning, match=r"r2wrap\.schedule\.make_schedule"):
+        from r2wrap.episodes import make_schedule as old
+    assert old is make_schedule

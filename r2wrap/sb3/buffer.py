@@ -9,13 +9,13 @@ from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer
 
 from r2wrap._validate import check_flag
 from r2wrap.bound import validate_horizon, validate_success_reward
-from r2wrap.episodes import EpisodeEnd, make_schedule
+from r2wrap.episodes import EpisodeEnd
 from r2wrap.errors import InvalidParameterError
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.sb3._gamma import require_gamma
 from r2wrap.sb3._success import step_end
 from r2wrap.sb3.boundaries import EpisodeBoundaryMixin
-from r2wrap.schedule import BonusSchedule
+from r2wrap.schedule import BonusSchedule, make_schedule
 
 __all__ = ["R2BufferMixin", "R2DictReplayBuffer", "R2NStepReplayBuffer", "R2ReplayBuffer"]
 

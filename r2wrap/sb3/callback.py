@@ -16,14 +16,13 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from r2wrap._validate import check_flag
 from r2wrap.bound import check_bonus, max_bonus, validate_bonus, validate_horizon, validate_success_reward
-from r2wrap.episodes import make_schedule
 from r2wrap.errors import InvalidParameterError, ScheduleConflictError
 from r2wrap.relabel import Mode, validate_mode
 from r2wrap.sb3._gamma import check_buffer_gamma
 from r2wrap.sb3._success import step_end
 from r2wrap.sb3.boundaries import abandon_at_learn_start, learn_resets_envs, remember_training_end
 from r2wrap.sb3.buffer import R2BufferMixin
-from r2wrap.schedule import BonusSchedule
+from r2wrap.schedule import BonusSchedule, make_schedule
 
 __all__ = ["EpisodeCutCallback", "R2Callback"]
 

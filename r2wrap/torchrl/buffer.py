@@ -13,10 +13,10 @@ from torchrl.envs.transforms import Transform
 
 from r2wrap._validate import check_int, check_interval
 from r2wrap.bound import validate_gamma, validate_horizon
-from r2wrap.episodes import EpisodeEnd, make_schedule
+from r2wrap.episodes import EpisodeEnd
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError, R2Error
 from r2wrap.relabel import Mode, validate_mode
-from r2wrap.schedule import BonusSchedule
+from r2wrap.schedule import BonusSchedule, make_schedule
 from r2wrap.torchrl._batch import REWARD_KEY, Steps, read_steps, validate_key
 
 __all__ = ["DEMO_KEY", "RAW_REWARD_KEY", "STEPS_KEY", "R2Bonus", "R2ReplayBuffer"]
