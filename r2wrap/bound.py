@@ -57,7 +57,7 @@ def max_bonus(success_reward: float, horizon: int, gamma: float | None = None) -
 
     Args:
         success_reward: R, the sparse reward of the success step (> 0).
-        horizon: L, how many non-final transitions before the success get the bonus (≥ 1).
+        horizon: L, the number of steps before a success that get the bonus (not the episode length); ≥ 1.
         gamma: the learner's discount in (0, 1], or None for the undiscounted bound.
 
     Raises:
@@ -123,7 +123,7 @@ def default_bonus(
 
     Args:
         success_reward: R.
-        horizon: L.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
         gamma: the learner's discount, or None when it is not known.
         owner: what is asking, for the warning ("RewardRelabelWrapper", "add_demonstrations", ...).
         stacklevel: passed to :func:`warnings.warn`.
@@ -162,6 +162,13 @@ def check_bonus(
         Traceback (most recent call last):
         ...
         r2wrap.errors.BonusAboveBoundError: `bonus` 18.0 is above the bound of eq. (1), 17.1025 for R=100.0, ...
+
+    Args:
+        bonus: b (≥ 0).
+        success_reward: R (> 0).
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
+        gamma: the learner's discount in (0, 1], or None for the undiscounted bound.
+        allow_above_bound: warn instead of raising when b is above the bound.
 
     Raises:
         InvalidParameterError: b < 0 or not finite, or R, L, γ invalid.

@@ -218,7 +218,7 @@ class EpisodeRelabeler:
 
     Args:
         n_envs: number of sub-envs whose steps are pushed.
-        horizon: L.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
         bonus: b (default: the largest eq. (1) allows for ``success_reward`` and ``gamma``).
         schedule: a ready :class:`BonusSchedule` instead of ``bonus`` and its options.
         mode: "add" or "replace".

@@ -52,6 +52,11 @@ def bonus_mask(lengths: ArrayLike, success: ArrayLike, horizon: int) -> NDArray[
         array([0, 1, 1, 0, 0, 0, 0])
         >>> bonus_mask([2], True, horizon=5).astype(int)  # shorter than L+1: every non-final step
         array([1, 0])
+
+    Args:
+        lengths: the episodes' lengths, in order.
+        success: whether each episode ended in success (or one flag for all).
+        horizon: L, the number of steps before a success that get the bonus (not the episode length); ≥ 1.
     """
     lens = _lengths(lengths)
     succ = np.broadcast_to(np.asarray(success, dtype=bool), lens.shape)
@@ -89,7 +94,7 @@ def relabel_rewards(
     Args:
         rewards: the rewards, one per transition (flat, episodes end to end when ``lengths`` is given).
         success: whether the episode (or each episode) ended in success.
-        horizon: L ≥ 1.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length); ≥ 1.
         bonus: b ≥ 0.
         mode: "add" (r + b) or "replace" (b).
         lengths: the episodes' lengths when ``rewards`` holds several; they must sum to its size.

@@ -57,7 +57,8 @@ class BonusSchedule:
         patience: episodes without improvement of ζ before the decay starts.
         decay_episodes: episodes over which the decay falls from 1 to 0.
         min_improvement: how much ζ must rise above its best to count as an improvement.
-        success_reward, horizon, gamma: when R and L are given, b is checked against eq. (1).
+        success_reward, horizon, gamma: when R and L are given, b is checked against eq. (1) (``horizon``
+            is L, the number of steps before a success that get the bonus, not the episode length).
         allow_above_bound: warn instead of raising when b is above the bound.
 
     Raises:

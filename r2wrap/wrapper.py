@@ -147,7 +147,8 @@ class RewardRelabelWrapper(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordCons
         success_fn: a function ``(obs, reward, terminated, truncated, info) -> bool``, or its import
             path ``"module:function"``.
         keep_env_reward: pass the env's own reward through instead of the sparse one.
-        horizon: L, for the report in ``info["r2"]``.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length);
+            for the report in ``info["r2"]``.
         bonus: b for a private schedule (default: the largest eq. (1) allows for R, L and ``gamma``).
         gamma: the learner's discount, for the bound (None: the undiscounted bound R/L, with an
             :class:`~r2wrap.errors.UndiscountedBoundWarning` at the first report, when neither

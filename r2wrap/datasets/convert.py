@@ -178,7 +178,7 @@ def to_transitions(
         dataset_or_episodes: a ``minari.MinariDataset`` or an iterable of episodes with
             ``observations`` (T+1), ``actions``, ``rewards``, ``terminations``, ``truncations``
             (T each) and optionally ``infos["success"]`` (Minari's ``EpisodeData``).
-        horizon: L ≥ 1.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length); ≥ 1.
         bonus: b (None: the eq. (1) bound; 0: no relabelling).
         gamma: the learner's discount, for the bound (None: undiscounted, with an
             :class:`~r2wrap.errors.UndiscountedBoundWarning` when ``bonus`` is None).

@@ -52,6 +52,17 @@ class R2BufferMixin(EpisodeBoundaryMixin):
         ``schedule``) and by the n-step form (its discount); without it those are refused
         (:class:`r2wrap.sb3.MissingGammaError`). At training start the callbacks and r2wrap's
         learners check it against ``model.gamma`` (:func:`r2wrap.sb3.check_buffer_gamma`).
+
+    Args:
+        args, kwargs: the SB3 buffer's own arguments.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
+        bonus: b, or None for the bound of eq. (1) (then ``gamma`` is needed).
+        success_reward: R, the reward of the success step.
+        gamma: the learner's discount.
+        schedule: a schedule to share (instead of ``bonus`` and ``schedule_kwargs``).
+        mode: ``"add"`` (raw + b) or ``"replace"`` (b) on the bonus transitions.
+        schedule_kwargs: :class:`~r2wrap.BonusSchedule`'s other options.
+        success_signal: False for an env that reports no success (its terminal steps are failures).
     """
 
     buffer_size: int

@@ -151,7 +151,7 @@ class R2Callback(_LearnStart):
         array([  0.,  10.,  10., 100.,   0.,  10.,  10., 100.], dtype=float32)
 
     Args:
-        horizon: L.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
         bonus: b (default: the largest eq. (1) allows for the env's R and the model's gamma).
         schedule: a ready :class:`r2wrap.BonusSchedule` instead of ``bonus`` and its options.
         mode: "add" or "replace".

@@ -205,7 +205,8 @@ def add_demonstrations(
     Args:
         buffer: an SB3 replay buffer (``model.replay_buffer``).
         demos: a ``minari.MinariDataset``, an iterable of Minari episodes, or a ``Transitions``.
-        horizon: L (default 5; an R² buffer's own).
+        horizon: L, the number of steps before a success that get the bonus (not the episode length);
+            default 5, an R² buffer's own.
         bonus: b for a plain buffer (default: ``max_bonus(R, L, gamma)``).
         success_reward: R (default: an R² buffer's; for another buffer the dataset's metadata
             ``success_reward``, else 100).

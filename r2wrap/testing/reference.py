@@ -72,6 +72,13 @@ def reference_rewards(
         [0.0, 5.0, 5.0, 100.0]
         >>> reference_rewards(EpisodeTruth(0, 0, 3, False), horizon=2, bonus=5.0)
         [0.0, 0.0, 0.0]
+
+    Args:
+        truth: the episode, as the tagged env played it.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
+        bonus: b.
+        success_reward: R.
+        mode: ``"add"`` or ``"replace"``.
     """
     out = []
     for step in range(truth.length):

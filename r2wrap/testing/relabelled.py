@@ -321,7 +321,7 @@ def assert_relabelled(
     Args:
         source: the stored transitions (see the note).
         env: the TaggedEnv(s) that produced them.
-        horizon: L.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
         bonus: the bonus each successful episode should carry: a number, a mapping
             ``(env_id, episode) -> b`` or a function ``(env_id, episode) -> b`` (for an adaptive schedule).
         success_reward: R, the env's reward on the success step.

@@ -44,7 +44,7 @@ class R2Bonus(Transform):
 
     Args:
         schedule: the :class:`~r2wrap.BonusSchedule` whose value is added.
-        horizon: L.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
         mode: "add" or "replace".
     """
 
@@ -119,7 +119,7 @@ class R2ReplayBuffer(TensorDictReplayBuffer):
     Args:
         capacity: the online storage size (a ``LazyTensorStorage``); or give ``storage``.
         gamma: the learner's discount, for the bound of eq. (1) (required).
-        horizon: L.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
         bonus: b (default: the largest eq. (1) allows for ``success_reward`` and ``gamma``).
         success_reward: R.
         schedule: a ready :class:`~r2wrap.BonusSchedule` instead of ``bonus`` and ``schedule_kwargs``.

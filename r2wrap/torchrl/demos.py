@@ -23,7 +23,13 @@ DEFAULT_SUCCESS_REWARD = 100.0
 
 
 def as_transitions(demos: Any, horizon: int, gamma: float | None) -> Transitions:
-    """A :class:`~r2wrap.transitions.Transitions` from a Minari dataset, its episodes, or Transitions."""
+    """A :class:`~r2wrap.transitions.Transitions` from a Minari dataset, its episodes, or Transitions.
+
+    Args:
+        demos: the demonstrations (Transitions are returned as they are).
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
+        gamma: the learner's discount (the bound of eq. (1)), or None.
+    """
     if isinstance(demos, Transitions):
         return demos
     from r2wrap.datasets import to_transitions
@@ -77,6 +83,13 @@ def demo_tensordict(
         >>> td = demo_tensordict(t, horizon=1)
         >>> td["r2", "steps_to_end"].reshape(-1).tolist(), td["next", "reward"].reshape(-1).tolist()
         ([-1, 1, 0], [0.0, 0.0, 100.0])
+
+    Args:
+        demos: the demonstration transitions.
+        horizon: L, the number of steps before a success that get the bonus (not the episode length).
+        relabel: mark the final L+1 steps of each successful episode (else none is marked).
+        observation_key, action_key: the tensordict keys written.
+        dtypes: the dtypes of the observations and the actions.
     """
     n = len(demos)
     obs_dtype, act_dtype = dtypes
@@ -199,7 +212,8 @@ def add_demonstrations(
         dataset: a ``minari.MinariDataset`` (``r2wrap.datasets.load(...)``), its episodes, or a
             :class:`~r2wrap.transitions.Transitions` (``r2wrap.datasets.to_transitions``; its raw
             rewards are used, labels already in it are not added twice).
-        horizon: L (an R² buffer's own by default; 5 for another buffer).
+        horizon: L, the number of steps before a success that get the bonus (not the episode length);
+            an R² buffer's own by default, 5 for another buffer.
         gamma: the learner's discount; required for a plain buffer (the bound), checked against an
             R² buffer's.
         bonus: b for a plain buffer (default: the bound of eq. (1)).
