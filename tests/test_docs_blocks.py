@@ -34,8 +34,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-# Every Markdown file of docs/ is a page (TORCHRL.md too: guides/torchrl.md includes it).
-PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)
+# Every Markdown file of docs/ is a page (TORCHRL.md too: guides/torchrl.md includes it), and so is the README.
+PAGES = [*sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts), ROOT / "README.md"]
 SHELLS = {"bash", "sh", "shell", "console"}
 FENCE = re.compile(r"^(?P<fence>`{3,})(?P<info>[^`]*)$")
 ANNOTATION = re.compile(r"^<!--\s*docs-test:\s*(?P<what>.*?)\s*-->$")
@@ -213,7 +213,7 @@ def test_blocks_reads_fences_annotations_and_outputs(tmp_path: Path) -> None:
     assert _with_keys(grid, "file g.yaml tasks=[a] steps=30") == "tasks: [a] # two\nsteps: 30 \nset: {steps: 5}\n"
 
 
-@pytest.mark.parametrize("path", PAGES, ids=lambda p: str(p.relative_to(DOCS)))
+@pytest.mark.parametrize("path", PAGES, ids=lambda p: str(p.relative_to(DOCS if DOCS in p.parents else ROOT)))
 def test_page_blocks_run(path: Path, workdir: Path, one_thread: None, monkeypatch: pytest.MonkeyPatch) -> None:
     page = blocks(path)
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(workdir / "minari-datasets"))
