@@ -87,8 +87,8 @@ def test_the_datasets_distribution_packs_every_shipped_dataset_and_its_checksums
 
 def test_extras_for_the_demo_and_for_development() -> None:
     extras = PYPROJECT["project"]["optional-dependencies"]
-    assert extras["docs"] == ["sphinx", "furo", "myst-parser", "sphinx-copybutton"]
-    assert "r2wrap[all,ray,docs]" in extras["dev"] and {"build", "twine"} <= set(extras["dev"])
+    assert [re.split("[=<>]", r)[0] for r in extras["docs"]] == ["sphinx", "furo", "myst-parser", "sphinx-copybutton"]
+    assert "r2wrap[all,ray,docs,rl-zoo3]" in extras["dev"] and {"build", "twine"} <= set(extras["dev"])
     makefile = (ROOT / "Makefile").read_text()
     assert '-e ".[sb3,metaworld,minari]"' in makefile and '-e ".[dev]"' in makefile
     # Every set-up path installs the CPU build of torch before anything that could pull a CUDA one.
