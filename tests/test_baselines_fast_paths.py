@@ -312,3 +312,27 @@ def test_bc_term_from_the_policy_samples_forward_pass_is_the_separate_pass_up_to
         th.manual_seed(4)
         model._policy_sample(batch)
         assert th.equal(model._mean_action(batch.observations, rows), model.actor(batch.observations[rows], True))
+
+
+@pytest.mark.parametrize("policy", ["MlpPolicy", LayerNormSACPolicy])
+@pytest.mark.parametrize("deterministic", [False, True])
+def test_predict_gives_sb3s_actions_and_draws(policy, deterministic: bool) -> None:
+    import types
+
+    from stable_baselines3.common.policies import BasePolicy
+    from stable_baselines3.sac.policies import SACPolicy
+
+    env = _env()
+    env.action_space = gym.spaces.Box(np.array([-2.0, 0.0], np.float32), np.array([2.0, 1.0], np.float32))
+    model = HookedSAC(policy, env, policy_kwargs=dict(net_arch=[8]), seed=0)
+    for obs in (np.random.default_rng(0).normal(size=5).astype(np.float32), np.ones((3, 5), np.float32)):
+        th.manual_seed(6)
+        got = model.predict(obs, deterministic=deterministic)[0], th.rand(1)
+        th.manual_seed(6)
+        model.policy._predict = types.MethodType(SACPolicy._predict, model.policy)  # SB3's own, for the reference
+        want = BasePolicy.predict(model.policy, obs, deterministic=deterministic)[0], th.rand(1)
+        del model.policy._predict
+        assert got[0].shape == want[0].shape and np.array_equal(got[0], want[0]) and th.equal(got[1], want[1])
+    assert not model.policy.training and not model.actor.training
+    with pytest.raises(ValueError, match="tuple"):
+        model.predict((np.zeros(5, np.float32), {}))

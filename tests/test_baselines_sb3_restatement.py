@@ -24,9 +24,9 @@ from stable_baselines3.common.distributions import (
     SquashedDiagGaussianDistribution,
     sum_independent_dims,
 )
-from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
 from stable_baselines3.common.utils import polyak_update
-from stable_baselines3.sac.policies import Actor
+from stable_baselines3.sac.policies import Actor, SACPolicy
 from torch.distributions import Normal
 from torch.distributions.utils import _standard_normal
 
@@ -55,6 +55,16 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
         "5afd82af83e95f94e2d4e8e7100ebc0f9c085b350f389f3f33ffebec60c5404b",
         f"{_HOOKED}.HookedSAC._target_update",
     ),
+    "BasePolicy.predict": (
+        BasePolicy.predict,
+        "47903eef7db6a63f80543db7f2e54891707da2aa103e6602358481a3974ed873",
+        f"{_FAST}.predict",
+    ),
+    "SACPolicy._predict": (
+        SACPolicy._predict,
+        "0b3b15624f095c915082e9e8014c24d248ab72d3a38f972e4de46c78bdabbfa0",
+        f"{_FAST}.sac_predict",
+    ),
     "Actor.get_action_dist_params": (
         Actor.get_action_dist_params,
         "63d37856ae4b06fdb910b739b02d523ad9ad27a5980a2b55ba4893141964b354",
@@ -68,7 +78,7 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
     "Actor.forward": (
         Actor.forward,
         "c5cee127260964355660618b70434b0472e987ce6fd1af4b1969543863be7f9b",
-        f"{_HOOKED}.HookedSAC._mean_action (the deterministic action is tanh of the mean)",
+        f"{_FAST}.policy_actions and {_HOOKED}.HookedSAC._mean_action (tanh of the mean)",
     ),
     "SquashedDiagGaussianDistribution.log_prob_from_params": (
         SquashedDiagGaussianDistribution.log_prob_from_params,

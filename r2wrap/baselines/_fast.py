@@ -14,10 +14,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
-from stable_baselines3.common.policies import ContinuousCritic
-from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor
+from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
+from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor, SACPolicy
 from torch.distributions import Distribution, Normal
 
 __all__ = [
@@ -25,6 +27,9 @@ __all__ = [
     "dist_params",
     "flat_training_mode",
     "foreach_optimizers",
+    "policy_actions",
+    "predict",
+    "sac_predict",
     "sample_actions",
     "sb3_squashed_actor",
     "squashed_samples",
@@ -115,6 +120,14 @@ def sb3_squashed_actor(actor: Any) -> bool:
     )
 
 
+def _checked_std(mean: th.Tensor, log_std: th.Tensor) -> th.Tensor:
+    """SB3's standard deviation ``ones_like(mean) · exp(log_std)``, refused as torch's ``Normal`` refuses it."""
+    std = th.ones_like(mean) * log_std.exp()
+    if Distribution._validate_args and not bool(((mean == mean) & (std > 0)).all()):
+        Normal(mean, std, validate_args=True)  # torch's own error for the invalid parameters
+    return std
+
+
 def squashed_samples(
     mean: th.Tensor, log_std: th.Tensor, epsilon: float, sizes: list[int] | None = None
 ) -> tuple[th.Tensor, th.Tensor]:
@@ -126,9 +139,7 @@ def squashed_samples(
     small network. With ``sizes`` the rows are that many groups whose noise is drawn one group
     after another, as separate calls would draw it.
     """
-    std = th.ones_like(mean) * log_std.exp()
-    if Distribution._validate_args and not bool(((mean == mean) & (std > 0)).all()):
-        Normal(mean, std, validate_args=True)  # torch's own error for the invalid parameters
+    std = _checked_std(mean, log_std)
     if sizes is None:
         eps = th.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_()
     else:  # one draw per group, in order: what torch's generator gives separate samples
@@ -161,6 +172,60 @@ def sample_actions(actor: Any, observations: th.Tensor) -> tuple[th.Tensor, th.T
         return actor.action_log_prob(observations)  # type: ignore[no-any-return]
     mean, log_std = dist_params(actor, observations)
     return squashed_samples(mean, log_std, actor.action_dist.epsilon)
+
+
+def policy_actions(actor: Any, observations: th.Tensor, deterministic: bool = False) -> th.Tensor:
+    """``actor(observations, deterministic)``: SB3's ``Actor.forward``, the same actions (and draw) faster.
+
+    Note:
+        ``tanh`` of the mean, or of one Gaussian sample ``mean + ε·std`` (SB3's squashed Gaussian
+        and torch's ``rsample``, without the distribution objects); any other actor is called.
+    """
+    if not sb3_squashed_actor(actor) or type(actor).forward is not Actor.forward or _hooked(actor):
+        return actor(observations, deterministic)  # type: ignore[no-any-return]
+    mean, log_std = dist_params(actor, observations)
+    std = _checked_std(mean, log_std)
+    if deterministic:
+        return th.tanh(mean)
+    return th.tanh(mean + th.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_() * std)
+
+
+def sac_predict(self: Any, observation: Any, deterministic: bool = False) -> th.Tensor:
+    """SB3's ``SACPolicy._predict`` through :func:`policy_actions` (a policy class's ``_predict``)."""
+    return policy_actions(self.actor, observation, deterministic)
+
+
+def predict(
+    policy: Any, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False
+) -> tuple[np.ndarray, Any]:
+    """``policy.predict(...)``: SB3's ``BasePolicy.predict`` for a SAC policy, the same actions faster.
+
+    Note:
+        The training mode flat (:func:`flat_training_mode`) and the actor through
+        :func:`policy_actions`; a policy with its own ``predict`` or ``_predict`` (IBRL's) is called.
+    """
+    if (
+        type(policy).predict is not BasePolicy.predict
+        or type(policy)._predict not in (SACPolicy._predict, sac_predict)
+        or isinstance(observation, tuple)  # SB3's own check and message for a Gym (obs, info) pair
+    ):
+        return policy.predict(observation, state, episode_start, deterministic)  # type: ignore[no-any-return]
+    if type(policy).set_training_mode is BasePolicy.set_training_mode:
+        flat_training_mode(policy, False)
+    else:
+        policy.set_training_mode(False)
+    obs_tensor, vectorized_env = policy.obs_to_tensor(observation)
+    with th.no_grad():
+        chosen = policy_actions(policy.actor, obs_tensor, deterministic)
+    actions: np.ndarray = chosen.cpu().numpy().reshape((-1, *policy.action_space.shape))
+    if isinstance(policy.action_space, spaces.Box):
+        if policy.squash_output:
+            actions = policy.unscale_action(actions)
+        else:
+            actions = np.clip(actions, policy.action_space.low, policy.action_space.high)
+    if not vectorized_env:
+        actions = actions.squeeze(axis=0)
+    return actions, state
 
 
 def foreach_optimizers(optimizers: list[Any]) -> None:

@@ -32,6 +32,7 @@ from r2wrap.baselines._fast import (
     sb3_squashed_actor,
     squashed_samples,
 )
+from r2wrap.baselines._fast import predict as fast_predict
 from r2wrap.transitions import Transitions
 
 __all__ = ["Batch", "HookedSAC", "soft_td_target", "td_loss"]
@@ -192,6 +193,16 @@ class HookedSAC(SAC):
     def _setup_model(self) -> None:
         super()._setup_model()
         self._logs: dict[str, list[float]] = defaultdict(list)
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Any]:
+        """SB3's ``predict``: the same actions, through :func:`r2wrap.baselines._fast.predict`."""
+        return fast_predict(self.policy, observation, state, episode_start, deterministic)
 
     # -- demonstrations ----------------------------------------------------------------------------
     def add_demonstrations(self, demos: Transitions, **kwargs: Any) -> int:
