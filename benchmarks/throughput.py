@@ -186,6 +186,7 @@ def main() -> None:
         parser.error(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
     rounds, steps, warmup = (1, 60, 20) if args.quick else (args.rounds, args.steps, args.warmup)
     load_before = os.getloadavg()
+    code = code_commit()  # before the run: the tree may move on while it runs
     bench = Bench(TASK, DEMOS, warmup, steps)
     result = measure(bench, methods, rounds, 2 if args.quick else args.slices)
     progress("done")
@@ -203,7 +204,7 @@ def main() -> None:
             "slices": args.slices,
         },
         "torch_threads": args.threads,
-        **code_commit(),
+        **code,
         "date": time.strftime("%Y-%m-%d %H:%M:%S %z"),
         "machine": {
             "cpus": os.cpu_count(),

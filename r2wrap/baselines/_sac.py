@@ -84,10 +84,24 @@ def cat_batches(online: Batch, demo: Batch) -> Batch:
     return Batch._make([*fields, _is_demo_column(len(online.rewards), len(demo.rewards), online.rewards.device)])
 
 
+_DEMO_SUFFIX: dict[int, int] = {}  # id of a column _is_demo_column made -> the row where its demo rows start
+
+
 @functools.lru_cache(maxsize=16)
 def _is_demo_column(n_online: int, n_demo: int, device: th.device) -> th.Tensor:
     """The (n_online + n_demo, 1) bool column, True on the last n_demo rows (one per layout: never written to)."""
-    return th.cat([th.zeros(n_online, 1, dtype=th.bool), th.ones(n_demo, 1, dtype=th.bool)]).to(device)
+    column = th.cat([th.zeros(n_online, 1, dtype=th.bool), th.ones(n_demo, 1, dtype=th.bool)]).to(device)
+    _DEMO_SUFFIX[id(column)] = n_online  # the cache keeps the column alive, so its id stays its own
+    return column
+
+
+def demo_rows_of(is_demo: th.Tensor) -> slice | th.Tensor:
+    """The demo rows of a batch: a slice when :func:`cat_batches` made its ``is_demo`` (the last rows), else the mask.
+
+    A slice gives views of the rows instead of copies, the same values.
+    """
+    start = _DEMO_SUFFIX.get(id(is_demo))
+    return slice(start, None) if start is not None else is_demo.reshape(-1)
 
 
 def td_loss(current_q: tuple[th.Tensor, ...], target: th.Tensor) -> th.Tensor:
@@ -106,8 +120,11 @@ def td_loss(current_q: tuple[th.Tensor, ...], target: th.Tensor) -> th.Tensor:
         >>> float(td_loss(qs, y)), float(td_loss(qs[:2], y))  # 0.5 · (0 + 1/2 + 4/2), 0.5 · (0 + 1/2)
         (1.25, 0.25)
     """
-    if len(current_q) <= 2:
-        return 0.5 * sum(F.mse_loss(q, target) for q in current_q)  # type: ignore[return-value]
+    if len(current_q) <= 2:  # SB3's sum, without its leading 0 + (an operation that adds nothing)
+        total = F.mse_loss(current_q[0], target)
+        for q in current_q[1:]:
+            total = total + F.mse_loss(q, target)
+        return 0.5 * total
     return 0.5 * ((th.stack(current_q) - target) ** 2).mean(dim=(1, 2)).sum()
 
 
@@ -268,7 +285,7 @@ class HookedSAC(SAC):
         """The critics' (B, n) values of the policy's actions, reduced to the (B, 1) the actor maximises."""
         return th.min(q_pi, dim=1, keepdim=True)[0]
 
-    def _mean_action(self, observations: th.Tensor, rows: th.Tensor) -> th.Tensor:
+    def _mean_action(self, observations: th.Tensor, rows: th.Tensor | slice) -> th.Tensor:
         """``actor(observations[rows], deterministic=True)``, π's squashed mean, with its gradient.
 
         Note:

@@ -9,7 +9,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 
 from r2wrap.baselines._buffers import DemoSuccesses, recording_buffer_class
 from r2wrap.baselines._fast import critic_values
-from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches
+from r2wrap.baselines._sac import Batch, HookedSAC, as_batch, cat_batches, demo_rows_of
 from r2wrap.errors import InvalidParameterError, NoDemonstrationsError
 from r2wrap.sb3.buffer import R2BufferMixin
 from r2wrap.sb3.demo_mix import demo_rows, validate_demo_fraction
@@ -168,7 +168,7 @@ class SACBC(HookedSAC):
         out = super()._extra_actor_losses(batch)
         if self.lambda_bc == 0 or batch.is_demo is None:
             return out
-        rows = batch.is_demo.reshape(-1)
+        rows = demo_rows_of(batch.is_demo)
         obs, demo_actions = batch.observations[rows], batch.actions[rows]
         pi = self._mean_action(batch.observations, rows)
         keep = None
