@@ -156,9 +156,12 @@ CONTRACTS = ("task-suites-independent", "tasks-layers", "no-circles", "package-l
 
 
 @pytest.mark.parametrize("contract", CONTRACTS)
-def test_import_contract_is_kept(contract: str, capsys: pytest.CaptureFixture[str]) -> None:
-    cli = pytest.importorskip("importlinter.cli", reason="import-linter is in the dev extra")
+def test_import_contract_is_kept(contract: str) -> None:
+    pytest.importorskip("importlinter", reason="import-linter is in the dev extra")
     config = ROOT / ".importlinter"
     assert f"[importlinter:contract:{contract}]" in config.read_text()
-    code = cli.lint_imports(config_filename=str(config), limit_to_contracts=(contract,), no_cache=True, no_logo=True)
-    assert code == 0, capsys.readouterr().out
+    # A process of its own: the linter's console takes over the streams that pytest captures.
+    command = Path(sys.executable).parent / "lint-imports"
+    args = [str(command), str(config), "--contract", contract, "--no-cache", "--no-logo"]
+    done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
