@@ -62,7 +62,10 @@ def test_sample_actions_is_sb3s_sampling_values_and_gradients(rows: int) -> None
     assert all(th.equal(x, y) for x, y in zip(g, h, strict=True))
 
 
-def test_sample_actions_refuses_invalid_parameters_as_torch_does() -> None:
+def test_sample_actions_refuses_invalid_parameters_as_torch_does(monkeypatch: pytest.MonkeyPatch) -> None:
+    # torch validates a distribution's parameters unless someone turned that off for the process
+    # (TorchRL's modules do, on import): this test asks for torch's default.
+    monkeypatch.setattr(th.distributions.Distribution, "_validate_args", True)
     actor = SAC("MlpPolicy", _env(), policy_kwargs=dict(net_arch=[8]), seed=0).actor
     with th.no_grad():
         actor.mu.bias.fill_(float("nan"))
