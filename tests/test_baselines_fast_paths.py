@@ -18,11 +18,12 @@ import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 from torch.nn import functional as F
 
 from r2wrap.baselines import RLPD, STIR2
-from r2wrap.baselines._fast import flat_training_mode, sample_actions
+from r2wrap.baselines._fast import flat_training_mode, sac_training_mode, sample_actions
 from r2wrap.baselines._sac import Batch, HookedSAC, td_loss
 from r2wrap.baselines._toy import toy_demos
 from r2wrap.baselines.rlpd import LayerNormContinuousCritic, LayerNormSACPolicy
@@ -339,3 +340,19 @@ def test_predict_gives_sb3s_actions_and_draws(policy, deterministic: bool) -> No
     assert not model.policy.training and not model.actor.training
     with pytest.raises(ValueError, match="tuple"):
         model.predict((np.zeros(5, np.float32), {}))
+
+
+@pytest.mark.parametrize("policy", ["MlpPolicy", LayerNormSACPolicy])
+def test_training_mode_switches_sb3s_modules_and_leaves_the_target_critic_in_evaluation(policy) -> None:
+    model = HookedSAC(policy, _env(), policy_kwargs=dict(net_arch=[8]), seed=0, learning_starts=0)
+    ref = copy.deepcopy(model.policy)
+    for mode in (True, False, True):
+        sac_training_mode(model.policy, mode)
+        SACPolicy.set_training_mode(ref, mode)
+        got = [m.training for m in model.policy.modules()]
+        assert got == [m.training for m in ref.modules()]
+        assert not any(m.training for m in model.policy.critic_target.modules())
+    model.learn(3)  # acting switches the actor and the critic off, each update on; the target stays off
+    assert model.actor.training and model.critic.training and not model.critic_target.training
+    model.predict(np.zeros(5, np.float32))
+    assert not model.actor.training and not model.critic.training and not model.critic_target.training

@@ -24,7 +24,7 @@ from stable_baselines3.common.distributions import (
     SquashedDiagGaussianDistribution,
     sum_independent_dims,
 )
-from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
+from stable_baselines3.common.policies import BaseModel, BasePolicy, ContinuousCritic
 from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.sac.policies import Actor, SACPolicy
 from torch.distributions import Normal
@@ -54,6 +54,16 @@ RESTATED: dict[str, tuple[Any, str, str]] = {
         polyak_update,
         "5afd82af83e95f94e2d4e8e7100ebc0f9c085b350f389f3f33ffebec60c5404b",
         f"{_HOOKED}.HookedSAC._target_update",
+    ),
+    "SACPolicy.set_training_mode": (
+        SACPolicy.set_training_mode,
+        "ba62c3a3e4cb08bc2aafcf867520eb9a222df9fdc405a0d0dcf2ef5219b4b596",
+        f"{_FAST}.sac_training_mode",
+    ),
+    "BaseModel.set_training_mode": (
+        BaseModel.set_training_mode,
+        "d4943605bd6a6f4502d49c49eaa849a910d5c1dbdf282dc8c33619412ce4f1a8",
+        f"{_FAST}.flat_training_mode (via sac_training_mode)",
     ),
     "BasePolicy.predict": (
         BasePolicy.predict,

@@ -18,7 +18,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
-from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
+from stable_baselines3.common.policies import BaseModel, BasePolicy, ContinuousCritic
 from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor, SACPolicy
 from torch.distributions import Distribution, Normal
 
@@ -30,6 +30,7 @@ __all__ = [
     "policy_actions",
     "predict",
     "sac_predict",
+    "sac_training_mode",
     "sample_actions",
     "sb3_squashed_actor",
     "squashed_samples",
@@ -43,7 +44,7 @@ def flat_training_mode(module: th.nn.Module, mode: bool) -> None:
     """``module.train(mode)``: every submodule's ``training`` flag set, in one flat pass.
 
     Torch's ``train`` recurses module by module; SB3 calls it twice an env step (acting, then
-    training), and on a small SAC policy the recursion costs more than twice this pass. A module
+    training), and on a small network the recursion costs more than twice this pass. A module
     with its own ``train`` (or a mode that is not a bool) gets torch's call instead.
     """
     modules = list(module.modules())
@@ -52,6 +53,21 @@ def flat_training_mode(module: th.nn.Module, mode: bool) -> None:
         return
     for m in modules:
         object.__setattr__(m, "training", mode)
+
+
+def sac_training_mode(policy: Any, mode: bool) -> None:
+    """SB3's ``SACPolicy.set_training_mode`` (and TD3's): the actor's and the critic's modules flat, the targets left.
+
+    SB3 keeps the target networks in evaluation mode for good (set once in ``_build``) and
+    switches the actor and the critic; each is switched here by :func:`flat_training_mode` when it
+    has SB3's ``set_training_mode`` (``self.train(mode)``), else by its own.
+    """
+    for part in (policy.actor, policy.critic):
+        if type(part).set_training_mode is BaseModel.set_training_mode:
+            flat_training_mode(part, mode)
+        else:
+            part.set_training_mode(mode)
+    policy.training = mode
 
 
 def _hooked(module: th.nn.Module) -> bool:
@@ -210,8 +226,8 @@ def predict(
         or isinstance(observation, tuple)  # SB3's own check and message for a Gym (obs, info) pair
     ):
         return policy.predict(observation, state, episode_start, deterministic)  # type: ignore[no-any-return]
-    if type(policy).set_training_mode is BasePolicy.set_training_mode:
-        flat_training_mode(policy, False)
+    if type(policy).set_training_mode is SACPolicy.set_training_mode:
+        sac_training_mode(policy, False)
     else:
         policy.set_training_mode(False)
     obs_tensor, vectorized_env = policy.obs_to_tensor(observation)

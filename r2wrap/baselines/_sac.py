@@ -18,16 +18,16 @@ import numpy as np
 import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.sac.policies import SACPolicy
 from torch.nn import functional as F
 
 from r2wrap.baselines._fast import (
     critic_values,
     dist_params,
-    flat_training_mode,
     foreach_optimizers,
+    sac_training_mode,
     sample_actions,
     sb3_squashed_actor,
     squashed_samples,
@@ -477,8 +477,8 @@ class HookedSAC(SAC):
             updates the critic (and its target) ``k`` times, and then ``ã``, α and the actor on the
             group's last minibatch (RLPD's order). α in every loss is its value before its update.
         """
-        if type(self.policy).set_training_mode is BasePolicy.set_training_mode:  # SB3's: self.train(mode)
-            flat_training_mode(self.policy, True)
+        if type(self.policy).set_training_mode is SACPolicy.set_training_mode:
+            sac_training_mode(self.policy, True)
         else:
             self.policy.set_training_mode(True)
         optimizers = [self.actor.optimizer, self.critic.optimizer]

@@ -23,7 +23,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 from torch.nn import functional as F
 
-from r2wrap.baselines._fast import flat_training_mode, foreach_optimizers, sac_predict, sample_actions
+from r2wrap.baselines._fast import foreach_optimizers, sac_predict, sac_training_mode, sample_actions
 from r2wrap.baselines._sac import HookedSAC
 from r2wrap.errors import InvalidParameterError
 
@@ -195,7 +195,7 @@ class LayerNormSACPolicy(SACPolicy):
         Pass it instead of ``"MlpPolicy"``: ``SAC(LayerNormSACPolicy, env, policy_kwargs=dict(n_critics=10))``;
         it saves and loads as any SB3 policy class. Its optimizers take torch's foreach form unless
         ``optimizer_kwargs`` choose (the same updates bit for bit, less Python per step on a CPU),
-        ``set_training_mode`` sets the modules' flags in one flat pass, and ``_predict`` samples the
+        ``set_training_mode`` sets SB3's modules' flags in flat passes, and ``_predict`` samples the
         actor's action without building distribution objects (the same actions).
     """
 
@@ -204,8 +204,8 @@ class LayerNormSACPolicy(SACPolicy):
         foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
 
     def set_training_mode(self, mode: bool) -> None:
-        """SB3's (``self.train(mode)``), in one flat pass over the modules."""
-        flat_training_mode(self, mode)
+        """SB3's (the actor and the critic, not the target critic), each in one flat pass over its modules."""
+        sac_training_mode(self, mode)
 
     _predict = sac_predict  # SB3's actor(observation, deterministic), without the distribution objects
 
@@ -223,8 +223,8 @@ class LayerNormTD3Policy(TD3Policy):
         foreach_optimizers([self.actor.optimizer, self.critic.optimizer])
 
     def set_training_mode(self, mode: bool) -> None:
-        """SB3's (``self.train(mode)``), in one flat pass over the modules."""
-        flat_training_mode(self, mode)
+        """SB3's (the actor and the critic, not the targets), each in one flat pass over its modules."""
+        sac_training_mode(self, mode)
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """SB3's ``make_critic`` with the LayerNorm critic."""
