@@ -12,6 +12,7 @@ into the tidy ``results.csv`` here and committed. Rerun the same command to resu
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import subprocess
 import sys
@@ -38,7 +39,18 @@ def one_run_grids(grid: dict) -> list[tuple[str, str, int, dict]]:
     return out
 
 
+def finished_runs() -> set[str]:
+    """The runs results.csv holds complete (skipped: their folder would only say so again)."""
+    if not CSV.is_file():
+        return set()
+    with CSV.open(newline="") as f:
+        return {r["run"] for r in csv.DictReader(f) if r["complete"] in ("1", "True", "true")}
+
+
 def commit(repo: Path, message: str) -> None:
+    changed = subprocess.run(["git", "status", "--porcelain", "--", str(CSV)], cwd=repo, capture_output=True, text=True)
+    if not changed.stdout.strip():
+        return  # nothing new in results.csv
     for attempt in range(10):  # another commit may hold the index for a moment
         add = subprocess.run(["git", "add", str(CSV)], cwd=repo, capture_output=True, text=True)
         done = add.returncode == 0 and (
@@ -60,6 +72,9 @@ def main() -> int:
     env = {**os.environ, "PYTHONPATH": args.code}
     r2wrap = [sys.executable, "-m", "r2wrap.cli.main"]
     for row, task, seed, one in one_run_grids(grid):
+        folder = grid["tasks"][task].get("folder", task.replace("/", "-"))
+        if f"{folder}/{row}-seed{seed}" in finished_runs():
+            continue
         with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
             yaml.safe_dump(one, f, sort_keys=False)
         start = time.time()
